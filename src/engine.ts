@@ -1,0 +1,72 @@
+import type { ScalarOrMap } from './params.js';
+import type { SolverName } from './tableaux.js';
+
+// The API both engines implement, so a page or widget can hold either one.
+
+export interface EngineOptions {
+  readonly width: number;
+  readonly height: number;
+  /** Seed of the initial state (docs/noise.md); default 0. */
+  readonly seed?: number;
+  /** Default: the model's training solver when known, else 'euler'. */
+  readonly solver?: SolverName;
+  /** Time step, a scalar or an H x W map (local time steps); default 1. */
+  readonly dt?: ScalarOrMap;
+  /** Grid spacing in x, a scalar or an H x W map; default 1. */
+  readonly dx?: ScalarOrMap;
+  /** Grid spacing in y, a scalar or an H x W map; default 1. */
+  readonly dy?: ScalarOrMap;
+  /** A state value with |s| above this counts as diverged; default 1000. */
+  readonly divergenceBound?: number;
+}
+
+export interface DivergedEvent {
+  /** Total steps taken since the last reset when the check ran. */
+  readonly step: number;
+  /** 'nonfinite': a NaN or infinity appeared; 'overflow': |s| > divergenceBound. */
+  readonly reason: 'nonfinite' | 'overflow';
+}
+
+export interface DeviceLostEvent {
+  readonly reason: string;
+  readonly message: string;
+}
+
+export interface GpuErrorEvent {
+  readonly message: string;
+}
+
+export interface EngineEvents {
+  diverged: DivergedEvent;
+  devicelost: DeviceLostEvent;
+  gpuerror: GpuErrorEvent;
+}
+
+/** What to show: RGB = s[0:3] + 0.5, or one channel as grey s[c] + 0.5; clamped to [0, 1]. */
+export type RenderView = { readonly kind: 'rgb' } | { readonly kind: 'channel'; readonly channel: number };
+
+export interface NcaEngine {
+  readonly backend: 'webgpu' | 'cpu';
+  readonly width: number;
+  readonly height: number;
+  readonly channels: number;
+  readonly solver: SolverName;
+  readonly dt: ScalarOrMap;
+  /** Steps since the last reset. */
+  readonly steps: number;
+  readonly destroyed: boolean;
+  /** Advances n steps (default 1) with the current solver; resolves when the work is done. */
+  step(n?: number): Promise<void>;
+  /** Re-seeds the state (same seed when omitted) and clears the step count and divergence latch. */
+  reset(seed?: number): Promise<void>;
+  /** The state as C x H x W float32 (channel-major, rows top to bottom). */
+  readState(): Promise<Float32Array>;
+  setSolver(solver: SolverName): void;
+  setDt(dt: ScalarOrMap): void;
+  setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
+  on<K extends keyof EngineEvents>(type: K, listener: (event: EngineEvents[K]) => void): () => void;
+  /** Frees everything the engine created; idempotent. A device passed in is left alive. */
+  destroy(): void;
+}
+
+export const DEFAULT_DIVERGENCE_BOUND = 1000;

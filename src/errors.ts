@@ -1,0 +1,99 @@
+// Every failure the runtime reports is one of these classes, so a host can branch on
+// `instanceof` instead of parsing messages.
+
+/** Base class of every error thrown by this runtime. */
+export class NcaError extends Error {
+  override name = 'NcaError';
+}
+
+/** A model.json violates docs/model-format.md; `field` is the JSON path of the offender. */
+export class ModelFormatError extends NcaError {
+  override name = 'ModelFormatError';
+  constructor(
+    readonly field: string,
+    message: string,
+  ) {
+    super(`${field}: ${message}`);
+  }
+}
+
+/** `format` or `version` is not one this reader knows; readers refuse rather than guess. */
+export class UnsupportedVersionError extends ModelFormatError {
+  override name = 'UnsupportedVersionError';
+}
+
+/** A field has the wrong JSON type (string where a number belongs, and so on). */
+export class ModelTypeError extends ModelFormatError {
+  override name = 'ModelTypeError';
+}
+
+/** A number is outside its allowed range, or a size exceeds the reader's caps. */
+export class ModelRangeError extends ModelFormatError {
+  override name = 'ModelRangeError';
+}
+
+/** A weight tensor's declared shape disagrees with channels / hidden. */
+export class ModelShapeError extends ModelFormatError {
+  override name = 'ModelShapeError';
+}
+
+/** Base64 data is malformed or decodes to the wrong number of bytes (e.g. truncated). */
+export class ModelDataError extends ModelFormatError {
+  override name = 'ModelDataError';
+}
+
+/** A weight is NaN or infinite. */
+export class NonFiniteWeightError extends ModelFormatError {
+  override name = 'NonFiniteWeightError';
+  constructor(
+    field: string,
+    readonly index: number,
+  ) {
+    super(field, `value ${index} is not finite`);
+  }
+}
+
+/** An engine option is invalid (unknown solver, bad grid size, map of the wrong length...). */
+export class EngineConfigError extends NcaError {
+  override name = 'EngineConfigError';
+  constructor(
+    readonly option: string,
+    message: string,
+  ) {
+    super(`${option}: ${message}`);
+  }
+}
+
+/** The engine was used after destroy(). */
+export class EngineDestroyedError extends NcaError {
+  override name = 'EngineDestroyedError';
+  constructor(what: string) {
+    super(`${what}: the engine has been destroyed`);
+  }
+}
+
+/** `navigator.gpu` is missing: this environment has no WebGPU at all. */
+export class WebGPUUnavailableError extends NcaError {
+  override name = 'WebGPUUnavailableError';
+}
+
+/** WebGPU exists but requestAdapter() returned null or failed. */
+export class NoAdapterError extends NcaError {
+  override name = 'NoAdapterError';
+}
+
+/** The GPU device was lost (before or while the engine used it). */
+export class DeviceLostError extends NcaError {
+  override name = 'DeviceLostError';
+  constructor(
+    readonly reason: string,
+    message: string,
+  ) {
+    super(message);
+  }
+}
+
+/** The CPU engine needs the exported field.onnx, and none was given. */
+export class OnnxMissingError extends NcaError {
+  override name = 'OnnxMissingError';
+}

@@ -1,0 +1,90 @@
+import { KERNELS, layoutEntries, type KernelName } from './layout.js';
+import { shaderSource, type ShaderFacts } from './shader-source.js';
+
+// Pipelines are keyed by compile-time facts only (kernel, channels, hidden, tunables,
+// target format); grid size, dt, seed and so on are uniforms. The cache lives per
+// device, so engines sharing a device share pipelines and nothing is recompiled
+// when an engine is recreated.
+
+export interface Tunables {
+  /** Workgroup size of the compute kernels (override constants WG_X, WG_Y). */
+  readonly workgroup: readonly [number, number];
+}
+
+export const DEFAULT_TUNABLES: Tunables = { workgroup: [8, 8] };
+
+export interface KernelPipelines {
+  readonly layouts: Readonly<Record<KernelName, GPUBindGroupLayout>>;
+  compute(kernel: Exclude<KernelName, 'render'>): GPUComputePipeline;
+  render(format: GPUTextureFormat): GPURenderPipeline;
+}
+
+const caches = new WeakMap<GPUDevice, Map<string, KernelPipelines>>();
+
+export function getPipelines(device: GPUDevice, facts: ShaderFacts, tunables: Tunables): KernelPipelines {
+  let perDevice = caches.get(device);
+  if (!perDevice) {
+    perDevice = new Map();
+    caches.set(device, perDevice);
+  }
+  const key = `${facts.channels}:${facts.hidden}:${tunables.workgroup.join('x')}`;
+  let entry = perDevice.get(key);
+  if (!entry) {
+    entry = build(device, facts, tunables, key);
+    perDevice.set(key, entry);
+  }
+  return entry;
+}
+
+function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: string): KernelPipelines {
+  const layout = (kernel: KernelName, visibility: GPUShaderStageFlags): GPUBindGroupLayout =>
+    device.createBindGroupLayout({ label: `nca ${kernel} layout ${key}`, entries: layoutEntries(kernel, visibility) });
+  const layouts: Record<KernelName, GPUBindGroupLayout> = {
+    field: layout('field', GPUShaderStage.COMPUTE),
+    combine: layout('combine', GPUShaderStage.COMPUTE),
+    seed: layout('seed', GPUShaderStage.COMPUTE),
+    check: layout('check', GPUShaderStage.COMPUTE),
+    render: layout('render', GPUShaderStage.FRAGMENT),
+  };
+  const modules = new Map<KernelName, GPUShaderModule>();
+  const module = (kernel: KernelName): GPUShaderModule => {
+    let m = modules.get(kernel);
+    if (!m) {
+      m = device.createShaderModule({ label: `nca ${KERNELS[kernel].file} ${key}`, code: shaderSource(kernel, facts) });
+      modules.set(kernel, m);
+    }
+    return m;
+  };
+  const computes = new Map<KernelName, GPUComputePipeline>();
+  const renders = new Map<GPUTextureFormat, GPURenderPipeline>();
+  const [wgX, wgY] = tunables.workgroup;
+  return {
+    layouts,
+    compute(kernel) {
+      let p = computes.get(kernel);
+      if (!p) {
+        p = device.createComputePipeline({
+          label: `nca ${kernel} pipeline ${key}`,
+          layout: device.createPipelineLayout({ label: `nca ${kernel} pipeline layout ${key}`, bindGroupLayouts: [layouts[kernel]] }),
+          compute: { module: module(kernel), entryPoint: 'main', constants: { WG_X: wgX, WG_Y: wgY } },
+        });
+        computes.set(kernel, p);
+      }
+      return p;
+    },
+    render(format) {
+      let p = renders.get(format);
+      if (!p) {
+        p = device.createRenderPipeline({
+          label: `nca render pipeline ${key} ${format}`,
+          layout: device.createPipelineLayout({ label: `nca render pipeline layout ${key}`, bindGroupLayouts: [layouts.render] }),
+          vertex: { module: module('render'), entryPoint: 'vs' },
+          fragment: { module: module('render'), entryPoint: 'fs', targets: [{ format }] },
+          primitive: { topology: 'triangle-list' },
+        });
+        renders.set(format, p);
+      }
+      return p;
+    },
+  };
+}

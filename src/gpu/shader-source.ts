@@ -1,0 +1,35 @@
+import checkWgsl from '../../shaders/check.wgsl?raw';
+import combineWgsl from '../../shaders/combine.wgsl?raw';
+import fieldWgsl from '../../shaders/field.wgsl?raw';
+import renderWgsl from '../../shaders/render.wgsl?raw';
+import seedWgsl from '../../shaders/seed.wgsl?raw';
+import type { KernelName } from './layout.js';
+
+const SOURCES: Readonly<Record<KernelName, string>> = {
+  field: fieldWgsl,
+  combine: combineWgsl,
+  seed: seedWgsl,
+  check: checkWgsl,
+  render: renderWgsl,
+};
+
+/** The compile-time facts of a model that shape its kernels (and key the pipeline cache). */
+export interface ShaderFacts {
+  readonly channels: number;
+  readonly hidden: number;
+}
+
+export function channelQuads(channels: number): number {
+  return Math.ceil(channels / 4);
+}
+
+/** The WGSL of a kernel with its model constants prepended as `const` declarations. */
+export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
+  const header = [
+    `const CHANNELS: u32 = ${facts.channels}u;`,
+    `const C4: u32 = ${channelQuads(facts.channels)}u;`,
+    `const HIDDEN: u32 = ${facts.hidden}u;`,
+    '',
+  ].join('\n');
+  return header + SOURCES[kernel];
+}

@@ -1,0 +1,161 @@
+import { decodeFloat32 } from './base64.js';
+import { ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from './errors.js';
+import { asArray, asInteger, asNumber, asObject, asString, type JsonObject } from './json-read.js';
+
+/** The reader's caps: anything larger is refused before it is decoded. */
+export const MODEL_LIMITS = {
+  minChannels: 3,
+  maxChannels: 64,
+  minHidden: 1,
+  maxHidden: 1024,
+  /** model.json text at most this long (the largest legal model is about 1.5 MB). */
+  maxJsonChars: 16 * 1024 * 1024,
+  maxNameChars: 256,
+} as const;
+
+export const FILTERS = ['identity', 'sobel_x', 'sobel_y', 'laplacian'] as const;
+
+/** Training metadata: shown to users, never used by the runtime. */
+export interface TrainingInfo {
+  readonly source: string;
+  readonly texture?: string;
+  readonly solver?: string;
+  readonly dt?: number;
+  readonly iterations?: number | null;
+  readonly finalLoss?: number | null;
+  readonly raw: JsonObject;
+}
+
+/** A validated Noise-NCA model (docs/model-format.md, version 1). */
+export interface NcaModel {
+  readonly name: string;
+  readonly channels: number;
+  readonly hidden: number;
+  readonly noiseLevel: number;
+  /** [hidden, 4 * channels] row-major; feature 4c + f, f in (identity, sobel_x, sobel_y, laplacian). */
+  readonly w1: Float32Array;
+  /** [hidden] */
+  readonly b1: Float32Array;
+  /** [channels, hidden] row-major. */
+  readonly w2: Float32Array;
+  readonly files: { readonly onnx?: string; readonly thumbnail?: string };
+  readonly training?: TrainingInfo;
+}
+
+/** Parses model.json text; the text length is capped before JSON.parse runs. */
+export function parseModelText(text: string): NcaModel {
+  if (text.length > MODEL_LIMITS.maxJsonChars) {
+    throw new ModelRangeError('model.json', `${text.length} characters exceeds ${MODEL_LIMITS.maxJsonChars}`);
+  }
+  let json: unknown;
+  try {
+    json = JSON.parse(text);
+  } catch (e) {
+    throw new ModelFormatError('model.json', `not valid JSON (${e instanceof Error ? e.message : String(e)})`);
+  }
+  return parseModel(json);
+}
+
+/** Validates an already-parsed model.json value. */
+export function parseModel(json: unknown): NcaModel {
+  const root = asObject(json, 'model.json');
+  if (root['format'] !== 'noise-nca') {
+    throw new UnsupportedVersionError('format', `expected "noise-nca", got ${JSON.stringify(root['format'] ?? null)}`);
+  }
+  const version = root['version'];
+  if (version !== 1) {
+    throw new UnsupportedVersionError('version', `this reader knows version 1, got ${JSON.stringify(version ?? null)}`);
+  }
+  const name = asString(root['name'], 'name', MODEL_LIMITS.maxNameChars);
+  const channels = asInteger(root['channels'], 'channels', MODEL_LIMITS.minChannels, MODEL_LIMITS.maxChannels);
+  const hidden = asInteger(root['hidden'], 'hidden', MODEL_LIMITS.minHidden, MODEL_LIMITS.maxHidden);
+  checkFilters(root['filters']);
+  const noiseLevel = asNumber(root['noise_level'], 'noise_level');
+  if (!(noiseLevel > 0 && noiseLevel <= 100)) throw new ModelRangeError('noise_level', `${noiseLevel} is outside (0, 100]`);
+
+  const weights = asObject(root['weights'], 'weights');
+  if (weights['encoding'] !== 'base64-float32-le') {
+    throw new UnsupportedVersionError('weights.encoding', `expected "base64-float32-le", got ${JSON.stringify(weights['encoding'] ?? null)}`);
+  }
+  const w1 = readTensor(weights['w1'], 'weights.w1', [hidden, 4 * channels]);
+  const b1 = readTensor(weights['b1'], 'weights.b1', [hidden]);
+  const w2 = readTensor(weights['w2'], 'weights.w2', [channels, hidden]);
+  const training = root['training'] === undefined ? undefined : readTraining(root['training']);
+  return {
+    name,
+    channels,
+    hidden,
+    noiseLevel,
+    w1,
+    b1,
+    w2,
+    files: readFiles(root['files']),
+    ...(training ? { training } : {}),
+  };
+}
+
+function checkFilters(v: unknown): void {
+  const filters = asArray(v, 'filters', 16);
+  if (filters.length !== FILTERS.length || filters.some((f, i) => f !== FILTERS[i])) {
+    throw new ModelFormatError('filters', `expected exactly ${JSON.stringify(FILTERS)} in version 1`);
+  }
+}
+
+function readTensor(v: unknown, field: string, shape: readonly number[]): Float32Array {
+  const t = asObject(v, field);
+  const declared = asArray(t['shape'], `${field}.shape`, 8).map((d, i) => asInteger(d, `${field}.shape[${i}]`, 0, 1 << 20));
+  if (declared.length !== shape.length || declared.some((d, i) => d !== shape[i])) {
+    throw new ModelShapeError(`${field}.shape`, `expected ${JSON.stringify(shape)}, got ${JSON.stringify(declared)}`);
+  }
+  const count = shape.reduce((a, b) => a * b, 1);
+  // Refuse oversized strings before decoding them: the exact length is known.
+  const data = asString(t['data'], `${field}.data`, 4 * Math.ceil((count * 4) / 3));
+  const values = decodeFloat32(data, count, `${field}.data`);
+  const bad = values.findIndex((x) => !Number.isFinite(x));
+  if (bad >= 0) throw new NonFiniteWeightError(`${field}.data`, bad);
+  return values;
+}
+
+function readFiles(v: unknown): NcaModel['files'] {
+  if (v === undefined) return {};
+  const files = asObject(v, 'files');
+  const out: { onnx?: string; thumbnail?: string } = {};
+  for (const key of ['onnx', 'thumbnail'] as const) {
+    const p = files[key];
+    if (p === undefined || p === null) continue;
+    const path = asString(p, `files.${key}`, 1024);
+    // Paths are relative to model.json; an absolute path or a URL would escape the model folder.
+    if (path === '' || path.startsWith('/') || /^[a-z][a-z0-9+.-]*:/i.test(path)) {
+      throw new ModelFormatError(`files.${key}`, `must be a relative path, got ${JSON.stringify(path)}`);
+    }
+    out[key] = path;
+  }
+  return out;
+}
+
+function readTraining(v: unknown): TrainingInfo {
+  const t = asObject(v, 'training');
+  const source = asString(t['source'], 'training.source');
+  const optString = (k: string): string | undefined => (t[k] === undefined || t[k] === null ? undefined : asString(t[k], `training.${k}`));
+  const optNumber = (k: string): number | null | undefined => {
+    const x = t[k];
+    if (x === undefined) return undefined;
+    if (x === null) return null;
+    return asNumber(x, `training.${k}`);
+  };
+  const texture = optString('texture');
+  const solver = optString('solver');
+  const dt = optNumber('dt');
+  const iterations = optNumber('iterations');
+  const finalLoss = optNumber('final_loss');
+  if (t['dt'] === null) throw new ModelTypeError('training.dt', 'expected a number, got null');
+  return {
+    source,
+    raw: t,
+    ...(texture !== undefined ? { texture } : {}),
+    ...(solver !== undefined ? { solver } : {}),
+    ...(typeof dt === 'number' ? { dt } : {}),
+    ...(iterations !== undefined ? { iterations } : {}),
+    ...(finalLoss !== undefined ? { finalLoss } : {}),
+  };
+}

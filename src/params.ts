@@ -1,0 +1,49 @@
+import { EngineConfigError } from './errors.js';
+
+/** A scalar, or a per-pixel map of H x W values (row-major, y down). */
+export type ScalarOrMap = number | Float32Array;
+
+/** Largest grid side an engine accepts (the GPU engine may refuse less, per device limits). */
+export const MAX_GRID_SIDE = 4096;
+
+export function checkGrid(width: number, height: number): void {
+  for (const [name, v] of [['width', width], ['height', height]] as const) {
+    if (!Number.isInteger(v) || v < 1 || v > MAX_GRID_SIDE) {
+      throw new EngineConfigError(name, `must be an integer in [1, ${MAX_GRID_SIDE}], got ${v}`);
+    }
+  }
+}
+
+export function checkSeed(seed: number): number {
+  if (!Number.isInteger(seed) || seed < 0 || seed >= 2 ** 32) {
+    throw new EngineConfigError('seed', `must be an integer in [0, 2^32), got ${seed}`);
+  }
+  return seed;
+}
+
+/** Expands a positive scalar or map to a full H x W map, applying `transform` (e.g. 1/x). */
+export function expandPositive(v: ScalarOrMap, option: string, width: number, height: number, transform: (x: number) => number = (x) => x): Float32Array {
+  const n = width * height;
+  const out = new Float32Array(n);
+  if (typeof v === 'number') {
+    checkPositive(v, option);
+    out.fill(transform(v));
+    return out;
+  }
+  if (v.length !== n) throw new EngineConfigError(option, `map has ${v.length} values, expected width * height = ${n}`);
+  for (let i = 0; i < n; i++) {
+    const x = v[i] ?? Number.NaN;
+    checkPositive(x, `${option}[${i}]`);
+    out[i] = transform(x);
+  }
+  return out;
+}
+
+function checkPositive(x: number, option: string): void {
+  if (!(Number.isFinite(x) && x > 0)) throw new EngineConfigError(option, `must be finite and > 0, got ${x}`);
+}
+
+/** A copy the caller cannot mutate behind the engine's back. */
+export function snapshot(v: ScalarOrMap): ScalarOrMap {
+  return typeof v === 'number' ? v : v.slice();
+}

@@ -1,0 +1,96 @@
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
+import { loadGolden, maxAbs, maxAbsDiff } from './helpers/fixtures.js';
+
+// The CPU engine (onnxruntime-web wasm + TypeScript stages) against the PyTorch golden
+// fixtures. Tolerance: max abs error <= 1e-4 (tests/fixtures/README.md).
+const TOLERANCE = 1e-4;
+
+const golden = loadGolden();
+const size = { width: golden.width, height: golden.height, seed: golden.seed };
+
+describe('CPU engine vs PyTorch golden fixtures', () => {
+  let engine: CpuEngine;
+  beforeAll(async () => {
+    engine = await CpuEngine.create(golden.model, golden.onnx, size);
+  });
+  afterAll(() => engine.destroy());
+
+  it('starts from the fixture initial state exactly', async () => {
+    expect(maxAbsDiff(await engine.readState(), golden.initial)).toBe(0);
+  });
+
+  it.each(golden.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
+    await engine.reset(golden.seed);
+    engine.setSolver(c.solver);
+    engine.setDt(c.dt);
+    engine.setSpacing(c.dx, c.dy);
+    await engine.step(c.steps);
+    const state = await engine.readState();
+    const err = maxAbsDiff(state, c.state);
+    // The dynamics must actually move the state, or the comparison proves nothing.
+    expect(maxAbsDiff(c.state, golden.initial)).toBeGreaterThan(100 * TOLERANCE);
+    expect(err).toBeLessThanOrEqual(TOLERANCE);
+    expect(engine.steps).toBe(c.steps);
+  });
+});
+
+describe('CPU engine behaviour', () => {
+  it('is bit-identical across repeated runs and engines', async () => {
+    const run = async (): Promise<Float32Array> => {
+      const e = await CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'rk4', dt: 0.5 });
+      try {
+        await e.step(3);
+        return await e.readState();
+      } finally {
+        e.destroy();
+      }
+    };
+    const a = await run();
+    const b = await run();
+    expect(Buffer.from(a.buffer).equals(Buffer.from(b.buffer))).toBe(true);
+    expect(maxAbs(a)).toBeGreaterThan(0);
+  });
+
+  it('reset restores the seeded state and clears the step count', async () => {
+    const e = await CpuEngine.create(golden.model, golden.onnx, size);
+    try {
+      await e.step(2);
+      expect(e.steps).toBe(2);
+      await e.reset();
+      expect(e.steps).toBe(0);
+      expect(maxAbsDiff(await e.readState(), golden.initial)).toBe(0);
+    } finally {
+      e.destroy();
+    }
+  });
+
+  it('reports divergence once as an event', async () => {
+    // A bound below the seed's own amplitude (0.5) makes the very first check fire.
+    const e = await CpuEngine.create(golden.model, golden.onnx, { ...size, divergenceBound: 0.1 });
+    try {
+      const events: string[] = [];
+      e.on('diverged', (ev) => events.push(`${ev.reason}@${ev.step}`));
+      await e.step(1);
+      await e.step(1);
+      expect(events).toEqual(['overflow@1']);
+    } finally {
+      e.destroy();
+    }
+  });
+
+  it('validates options and refuses use after destroy', async () => {
+    const e = await CpuEngine.create(golden.model, golden.onnx, size);
+    expect(() => e.setDt(-1)).toThrow(EngineConfigError);
+    expect(() => e.setDt(new Float32Array(3))).toThrow(EngineConfigError);
+    expect(() => e.setSpacing(0, 1)).toThrow(EngineConfigError);
+    // @ts-expect-error an unknown solver name is a runtime error too
+    expect(() => e.setSolver('rk5')).toThrow(EngineConfigError);
+    e.destroy();
+    e.destroy();
+    expect(e.destroyed).toBe(true);
+    expect(() => e.step()).toThrow(EngineDestroyedError);
+    expect(() => e.readState()).toThrow(EngineDestroyedError);
+  });
+});

@@ -1,0 +1,105 @@
+import { readFileSync } from 'node:fs';
+import { join, resolve } from 'node:path';
+import { decodeFloat32 } from '../../../src/base64.js';
+import { parseModelText, type NcaModel } from '../../../src/model.js';
+import type { ScalarOrMap } from '../../../src/params.js';
+import type { SolverName } from '../../../src/tableaux.js';
+
+// Readers for the fixtures nca-fixtures writes (tests/fixtures/README.md).
+
+export const FIXTURES = resolve(process.env['NCA_FIXTURES'] ?? join(import.meta.dirname, '..', '..', 'fixtures'));
+
+export function readJson(...parts: string[]): unknown {
+  return JSON.parse(readFileSync(join(FIXTURES, ...parts), 'utf8'));
+}
+
+export interface GoldenCase {
+  readonly solver: SolverName;
+  readonly dt: number;
+  readonly steps: number;
+  readonly dx: ScalarOrMap;
+  readonly dy: ScalarOrMap;
+  readonly state: Float32Array;
+  /** Human-readable case name for test titles. */
+  readonly title: string;
+}
+
+export interface Golden {
+  readonly model: NcaModel;
+  readonly onnx: Uint8Array;
+  readonly height: number;
+  readonly width: number;
+  readonly seed: number;
+  readonly noiseLevel: number;
+  readonly initial: Float32Array;
+  readonly cases: readonly GoldenCase[];
+}
+
+interface RawCase {
+  solver: SolverName;
+  dt: number;
+  steps: number;
+  dx: number | { map: string };
+  dy: number | { map: string };
+  state: string;
+}
+
+interface RawGolden {
+  model: string;
+  height: number;
+  width: number;
+  seed: number;
+  noise_level: number;
+  initial: string;
+  cases: RawCase[];
+}
+
+let cached: Golden | undefined;
+
+export function loadGolden(): Golden {
+  if (cached) return cached;
+  const raw = readJson('golden', 'golden.json') as RawGolden;
+  const model = parseModelText(readFileSync(join(FIXTURES, 'golden', raw.model), 'utf8'));
+  const onnxName = model.files.onnx ?? 'field.onnx';
+  const onnx = new Uint8Array(readFileSync(join(FIXTURES, 'golden', onnxName)));
+  const plane = raw.height * raw.width;
+  const n = model.channels * plane;
+  const spacing = (v: RawCase['dx'], name: string): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, name));
+  const describe = (v: RawCase['dx']): string => (typeof v === 'number' ? String(v) : 'map');
+  cached = {
+    model,
+    onnx,
+    height: raw.height,
+    width: raw.width,
+    seed: raw.seed,
+    noiseLevel: raw.noise_level,
+    initial: decodeFloat32(raw.initial, n, 'initial'),
+    cases: raw.cases.map((c, i) => ({
+      solver: c.solver,
+      dt: c.dt,
+      steps: c.steps,
+      dx: spacing(c.dx, `cases[${i}].dx`),
+      dy: spacing(c.dy, `cases[${i}].dy`),
+      state: decodeFloat32(c.state, n, `cases[${i}].state`),
+      title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${describe(c.dx)} dy=${describe(c.dy)}`,
+    })),
+  };
+  return cached;
+}
+
+export function maxAbsDiff(a: Float32Array, b: Float32Array): number {
+  if (a.length !== b.length) throw new RangeError(`length ${a.length} != ${b.length}`);
+  let m = 0;
+  for (let i = 0; i < a.length; i++) {
+    const d = Math.abs((a[i] ?? 0) - (b[i] ?? 0));
+    // NaN must fail a tolerance check, so it counts as infinitely far.
+    m = Number.isNaN(d) ? Number.POSITIVE_INFINITY : Math.max(m, d);
+  }
+  return m;
+}
+
+export function maxAbs(a: Float32Array): number {
+  let m = 0;
+  for (const v of a) m = Math.max(m, Math.abs(v));
+  return m;
+}
