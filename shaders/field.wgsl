@@ -1,7 +1,9 @@
 // The update field f(s) = W2 . relu(W1 . perc(s) + b1), perception and MLP fused, one
 // invocation per cell. CHANNELS, C4 (= ceil(CHANNELS / 4)) and HIDDEN are `const`s
-// prepended by the pipeline builder (src/gpu/shader-source.ts): private arrays need
-// constant sizes, and they are the pipeline cache key anyway.
+// prepended by the pipeline builder (src/gpu/shader-source.ts), which also expands the
+// `//@unroll q` ... `//@end` blocks once per channel quad, writing the quad index for
+// {q}. Unrolled registers instead of private arrays indexed in a loop make the kernel
+// about 2x faster on SwiftShader, which spills such arrays to memory.
 //
 // Layout: a state is C4 vec4 per cell, cell-major: state[(y * width + x) * C4 + q]
 // holds channels 4q..4q+3 (padding channels are zero). For each channel quad the
@@ -50,48 +52,41 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
   let inv_dx2 = inv.x * inv.x;
   let inv_dy2 = inv.y * inv.y;
 
-  var p_id: array<vec4f, C4>;
-  var p_sx: array<vec4f, C4>;
-  var p_sy: array<vec4f, C4>;
-  var p_lap: array<vec4f, C4>;
-  for (var q = 0u; q < C4; q++) {
-    // aRC: row R (0 = up), column C (0 = left) of the 3x3 neighbourhood.
-    let a00 = cell(xl, yu, q);
-    let a01 = cell(x, yu, q);
-    let a02 = cell(xr, yu, q);
-    let a10 = cell(xl, y, q);
-    let a11 = cell(x, y, q);
-    let a12 = cell(xr, y, q);
-    let a20 = cell(xl, yd, q);
-    let a21 = cell(x, yd, q);
-    let a22 = cell(xr, yd, q);
-    let corners = a00 + a02 + a20 + a22;
-    // sobel_x = [[-1,0,1],[-2,0,2],[-1,0,1]], sobel_y its transpose (cross-correlation).
-    let sx = (a02 - a00) + 2.0 * (a12 - a10) + (a22 - a20);
-    let sy = (a20 - a00) + 2.0 * (a21 - a01) + (a22 - a02);
-    // lap_x = [[.5,-1,.5],[3,-6,3],[.5,-1,.5]], lap_y its transpose.
-    let lap_x = 0.5 * corners - (a01 + a21) + 3.0 * (a10 + a12) - 6.0 * a11;
-    let lap_y = 0.5 * corners - (a10 + a12) + 3.0 * (a01 + a21) - 6.0 * a11;
-    p_id[q] = a11;
-    p_sx[q] = sx * inv.x;
-    p_sy[q] = sy * inv.y;
-    p_lap[q] = lap_x * inv_dx2 + lap_y * inv_dy2;
-  }
+  //@unroll q
+  // aRC: row R (0 = up), column C (0 = left) of the 3x3 neighbourhood of quad {q}.
+  let a00_{q} = cell(xl, yu, {q}u);
+  let a01_{q} = cell(x, yu, {q}u);
+  let a02_{q} = cell(xr, yu, {q}u);
+  let a10_{q} = cell(xl, y, {q}u);
+  let a11_{q} = cell(x, y, {q}u);
+  let a12_{q} = cell(xr, y, {q}u);
+  let a20_{q} = cell(xl, yd, {q}u);
+  let a21_{q} = cell(x, yd, {q}u);
+  let a22_{q} = cell(xr, yd, {q}u);
+  let corners_{q} = a00_{q} + a02_{q} + a20_{q} + a22_{q};
+  // sobel_x = [[-1,0,1],[-2,0,2],[-1,0,1]], sobel_y its transpose (cross-correlation).
+  let sx_{q} = ((a02_{q} - a00_{q}) + 2.0 * (a12_{q} - a10_{q}) + (a22_{q} - a20_{q})) * inv.x;
+  let sy_{q} = ((a20_{q} - a00_{q}) + 2.0 * (a21_{q} - a01_{q}) + (a22_{q} - a02_{q})) * inv.y;
+  // lap_x = [[.5,-1,.5],[3,-6,3],[.5,-1,.5]], lap_y its transpose.
+  let lap_x_{q} = 0.5 * corners_{q} - (a01_{q} + a21_{q}) + 3.0 * (a10_{q} + a12_{q}) - 6.0 * a11_{q};
+  let lap_y_{q} = 0.5 * corners_{q} - (a10_{q} + a12_{q}) + 3.0 * (a01_{q} + a21_{q}) - 6.0 * a11_{q};
+  let lap_{q} = lap_x_{q} * inv_dx2 + lap_y_{q} * inv_dy2;
+  var acc_{q} = vec4f(0.0);
+  //@end
 
-  var acc: array<vec4f, C4>;
   for (var j = 0u; j < HIDDEN; j++) {
     var hj = b1[j];
-    for (var q = 0u; q < C4; q++) {
-      let base = (j * C4 + q) * 4u;
-      hj += dot(w1[base], p_id[q]) + dot(w1[base + 1u], p_sx[q]) + dot(w1[base + 2u], p_sy[q]) + dot(w1[base + 3u], p_lap[q]);
-    }
+    let row = j * C4 * 4u;
+    //@unroll q
+    hj += dot(w1[row + {q}u * 4u], a11_{q}) + dot(w1[row + {q}u * 4u + 1u], sx_{q}) + dot(w1[row + {q}u * 4u + 2u], sy_{q}) + dot(w1[row + {q}u * 4u + 3u], lap_{q});
+    //@end
     hj = max(hj, 0.0);
-    for (var q = 0u; q < C4; q++) {
-      acc[q] += w2t[j * C4 + q] * hj;
-    }
+    //@unroll q
+    acc_{q} += w2t[j * C4 + {q}u] * hj;
+    //@end
   }
   let out = (y * w + x) * C4;
-  for (var q = 0u; q < C4; q++) {
-    k_out[out + q] = acc[q];
-  }
+  //@unroll q
+  k_out[out + {q}u] = acc_{q};
+  //@end
 }

@@ -23,6 +23,17 @@ export function channelQuads(channels: number): number {
   return Math.ceil(channels / 4);
 }
 
+/**
+ * Expands each `//@unroll q` ... `//@end` block `count` times, writing the index for
+ * `{q}`: WGSL has no unroll attribute, and loops over private arrays are slow on
+ * software rasterisers (see shaders/field.wgsl).
+ */
+export function expandUnroll(source: string, count: number): string {
+  return source.replace(/^[ \t]*\/\/@unroll q[ \t]*\n([\s\S]*?)^[ \t]*\/\/@end[ \t]*\n/gm, (_m, body: string) =>
+    Array.from({ length: count }, (_, q) => body.replaceAll('{q}', String(q))).join(''),
+  );
+}
+
 /** The WGSL of a kernel with its model constants prepended as `const` declarations. */
 export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
   const header = [
@@ -31,5 +42,5 @@ export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
     `const HIDDEN: u32 = ${facts.hidden}u;`,
     '',
   ].join('\n');
-  return header + SOURCES[kernel];
+  return header + expandUnroll(SOURCES[kernel], channelQuads(facts.channels));
 }
