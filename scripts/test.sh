@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Every test of the project: Python (PyTorch reference, training, study), then TypeScript, GPU
+# and browser. Installs what it needs on a fresh machine; quick when everything is installed.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+if [ ! -d ../shared/textures ]; then
+  echo "error: ../shared/textures (the benchmark textures) must sit beside this checkout" >&2
+  exit 2
+fi
+scripts/setup-python.sh
+echo "== Python tests (tools/train_py)"
+tools/train_py/.venv/bin/python -m pytest tools/train_py/tests -q -p no:cacheprovider
+if [ -x scripts/test-ts.sh ]; then
+  echo "== TypeScript, GPU and browser tests"
+  scripts/test-ts.sh
+fi

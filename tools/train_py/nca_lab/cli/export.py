@@ -1,0 +1,47 @@
+"""nca-export: write a browser model folder (model.json, field.onnx, target.png) from an nca-train
+checkpoint, a Noise-NCA PyTorch checkpoint (w1.weight, w1.bias, w2.weight) or a model folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..checkpoint_import import load_any_model
+from ..images import load_target
+from ..manifest import update_manifest
+from ..model_format import export_model_folder
+from .common import run_cli
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="nca-export", description=__doc__)
+    p.add_argument("model", help="checkpoint.pt of nca-train, a Noise-NCA .pt/.pth, or a model folder")
+    p.add_argument("--out", required=True, help="output folder, e.g. public/models/bubbly_0101-rk4")
+    p.add_argument("--noise-level", type=float, default=None, help="seed noise level; required for Noise-NCA checkpoints")
+    p.add_argument("--texture", default=None, help="target image: its thumbnail is bundled, its name recorded")
+    p.add_argument("--textures-dir", default="../shared/textures", help="where to find the texture named in the metadata")
+    p.add_argument("--solver", default=None, help="training solver to record (for imported checkpoints; default: euler)")
+    p.add_argument("--name", default=None, help="display name (default: the output folder's name)")
+    p.add_argument("--manifest", default=None, help="also add the model to this manifest.json")
+    return p
+
+
+def _main() -> None:
+    args = parser().parse_args()
+    model, meta = load_any_model(args.model, args.noise_level)
+    if args.solver:
+        meta["solver"] = args.solver
+    image = Path(args.texture) if args.texture else (Path(args.textures_dir) / meta["texture"] if meta.get("texture") else None)
+    target = load_target(image) if image else None
+    if image:
+        meta["texture"] = image.name
+    out = Path(args.out)
+    model_json = export_model_folder(model, out, meta, target, name=args.name or out.name)
+    print(f"wrote {model_json}, {out / 'field.onnx'}" + (f", {out / 'target.png'}" if target is not None else ""))
+    if args.manifest:
+        update_manifest(Path(args.manifest), model_json)
+        print(f"updated {args.manifest}")
+
+
+def main() -> None:
+    run_cli(_main)

@@ -1,0 +1,29 @@
+"""nca-train: train one Noise-NCA on one texture with any solver."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..train import TrainConfig, train
+from .common import add_dataclass_flags, config_from_args, run_cli
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="nca-train", description=__doc__)
+    p.add_argument("image", help="target texture image (any RGB image Pillow reads)")
+    add_dataclass_flags(p, TrainConfig, skip=("image",))
+    p.add_argument("--resume", action="store_true", help="continue from out_dir/checkpoint.pt exactly where it stopped")
+    return p
+
+
+def _main() -> None:
+    args = parser().parse_args()
+    cfg = config_from_args(TrainConfig, args, image=args.image)
+    result = train(cfg, resume=args.resume)
+    n = len(result.losses)
+    print(f"trained {n} iterations in {result.seconds:.1f} s ({result.seconds / max(n, 1):.3f} s/it); final loss {result.losses[-1]:.4f}")
+    print(f"outputs in {result.out_dir} (checkpoint.pt, loss.png, export/)")
+
+
+def main() -> None:
+    run_cli(_main)

@@ -1,0 +1,93 @@
+"""Golden fixtures for the TypeScript engines (tests/fixtures/README.md): the tableaux, noise test
+vectors, and PyTorch states after k steps of every solver at several dt and grid spacings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .model import NCAConfig, NoiseNCA
+from .model_format import encode_f32, export_model_folder
+from .noise import pcg_hash, seeded_state_numpy
+from .solvers import TABLEAUX
+
+GOLDEN_HEIGHT, GOLDEN_WIDTH = 24, 32  # not square, so a transposed index shows
+GOLDEN_SEED = 7
+GOLDEN_STEPS = 8
+GOLDEN_DTS = (1.0, 0.5, 0.1)
+PCG_INPUTS = [0, 1, 2, 3, 255, 256, 12345, 2**31 - 1, 2**31, 2**32 - 2, 2**32 - 1, 747796405, 2891336453]
+NOISE_CASES = [(0, 4, 5, 12, 1.0), (2**32 - 1, 3, 7, 3, 0.37), (42, 16, 16, 12, 1.0), (123456789, 9, 11, 16, 2.5)]
+
+
+def golden_model() -> NoiseNCA:
+    """Deterministic non-zero weights: a zero W2 (the trained init) would make every step trivial."""
+    gen = torch.Generator().manual_seed(20240607)
+    model = NoiseNCA(NCAConfig(12, 96, 1.0))
+    with torch.no_grad():
+        model.w1.weight.copy_(torch.randn(model.w1.weight.shape, generator=gen) * 0.05)
+        model.w1.bias.copy_(torch.randn(model.w1.bias.shape, generator=gen) * 0.02)
+        model.w2.weight.copy_(torch.randn(model.w2.weight.shape, generator=gen) * 0.012)
+    return model
+
+
+def _spacing_map(scale: float, phase: float) -> torch.Tensor:
+    """A smooth per-pixel spacing map in [0.75, 1.25] * scale, shape [1, 1, H, W]."""
+    y, x = torch.meshgrid(torch.arange(GOLDEN_HEIGHT, dtype=torch.float32), torch.arange(GOLDEN_WIDTH, dtype=torch.float32), indexing="ij")
+    return (scale * (1.0 + 0.25 * torch.sin(2 * np.pi * x / GOLDEN_WIDTH + phase) * torch.cos(2 * np.pi * y / GOLDEN_HEIGHT)))[None, None]
+
+
+def golden_cases(model: NoiseNCA, initial: torch.Tensor) -> list[dict]:
+    cases = []
+    settings = [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS]
+    settings += [("euler", 0.5, 1.0, 2.0), ("rk4", 0.5, 1.5, 0.75), ("heun", 0.5, "map", "map"), ("rk4", 1.0, "map", "map")]
+    for solver, dt, dx, dy in settings:
+        dx_t = _spacing_map(1.0, 0.0) if dx == "map" else dx
+        dy_t = _spacing_map(1.5, 1.0) if dy == "map" else dy
+        with torch.no_grad():
+            s = model.rollout(initial, TABLEAUX[solver], dt, GOLDEN_STEPS, dx=dx_t, dy=dy_t)
+        enc = lambda v: {"map": encode_f32(v[0, 0])} if torch.is_tensor(v) else v  # noqa: E731
+        cases.append({"solver": solver, "dt": dt, "steps": GOLDEN_STEPS, "dx": enc(dx_t), "dy": enc(dy_t), "state": encode_f32(s[0].contiguous())})
+    return cases
+
+
+def write_fixtures(out: str | Path) -> list[Path]:
+    out = Path(out)
+    (out / "golden").mkdir(parents=True, exist_ok=True)
+    written = []
+
+    tableaux = {"version": 1, "tableaux": {name: t.to_json() for name, t in TABLEAUX.items()}}
+    written.append(_write(out / "tableaux.json", tableaux))
+
+    pcg = [[v, int(pcg_hash(np.uint32(v)))] for v in PCG_INPUTS]
+    states = [
+        {"seed": seed, "height": h, "width": w, "channels": c, "noise_level": nl, "state": encode_f32(seeded_state_numpy(seed, c, h, w, nl))}
+        for seed, h, w, c, nl in NOISE_CASES
+    ]
+    written.append(_write(out / "noise_vectors.json", {"version": 1, "pcg": pcg, "states": states}))
+
+    model = golden_model()
+    export_model_folder(model, out / "golden", {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}, name="golden")
+    initial = model.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
+    with torch.no_grad():
+        field = model.field(initial).contiguous()
+    golden = {
+        "version": 1,
+        "model": "model.json",
+        "height": GOLDEN_HEIGHT,
+        "width": GOLDEN_WIDTH,
+        "seed": GOLDEN_SEED,
+        "noise_level": model.config.noise_level,
+        "initial": encode_f32(initial[0]),
+        "field": encode_f32(field[0]),
+        "cases": golden_cases(model, initial),
+    }
+    written.append(_write(out / "golden" / "golden.json", golden))
+    return written + [out / "golden" / "model.json", out / "golden" / "field.onnx"]
+
+
+def _write(path: Path, doc: dict) -> Path:
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+    return path

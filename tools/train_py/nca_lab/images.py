@@ -1,0 +1,42 @@
+"""Loading target images with errors that say what is wrong."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from PIL import Image, UnidentifiedImageError
+
+MIN_SIDE = 16  # below this the deepest VGG layer (1/16 resolution) has no pixels left
+
+
+class ImageError(ValueError):
+    pass
+
+
+def load_target(path: str | Path, max_size: int = 128) -> torch.Tensor:
+    """An RGB image as [1, 3, H, W] in [0, 1], resized so its longer side is at most max_size."""
+    p = Path(path)
+    if not p.is_file():
+        raise ImageError(f"target image {p} does not exist or is not a file")
+    try:
+        with Image.open(p) as im:
+            im.load()
+            img = im.convert("RGB")
+    except (UnidentifiedImageError, OSError, SyntaxError) as e:
+        raise ImageError(f"target image {p} could not be read as an image: {e}") from None
+    if min(img.size) < MIN_SIDE:
+        raise ImageError(f"target image {p} is {img.size[0]}x{img.size[1]}; each side must be at least {MIN_SIDE} px")
+    scale = max_size / max(img.size)
+    if scale < 1.0:
+        img = img.resize((max(MIN_SIDE, round(img.size[0] * scale)), max(MIN_SIDE, round(img.size[1] * scale))), Image.LANCZOS)
+    arr = np.asarray(img, dtype=np.float32) / 255.0
+    return torch.from_numpy(arr).permute(2, 0, 1).unsqueeze(0).contiguous()
+
+
+def save_rgb(rgb: torch.Tensor, path: str | Path) -> None:
+    """Save [3, H, W] (or [1, 3, H, W]) in [0, 1] as a PNG."""
+    arr = rgb.detach().reshape(3, *rgb.shape[-2:]).clamp(0, 1).permute(1, 2, 0).cpu().numpy()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray((arr * 255.0 + 0.5).astype(np.uint8)).save(path)

@@ -1,0 +1,129 @@
+"""The Noise-NCA of ../shared/DESIGN.md section 1: perception filters, a two-layer MLP field
+f(s), and one solver step s -> s + dt * (tableau combination of f evaluations).
+
+Parameter names (w1.weight, w1.bias, w2.weight as 1x1 convolutions) follow the official
+Noise-NCA code so its checkpoints load as they are.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .fast_field import fast_field
+from .noise import seeded_states
+from .solvers import Tableau, rk_step
+
+FILTER_NAMES = ("identity", "sobel_x", "sobel_y", "laplacian")
+FEATURES_PER_CHANNEL = len(FILTER_NAMES)
+
+_SOBEL_X = torch.tensor([[-1.0, 0.0, 1.0], [-2.0, 0.0, 2.0], [-1.0, 0.0, 1.0]])
+_LAP_X = torch.tensor([[0.5, -1.0, 0.5], [3.0, -6.0, 3.0], [0.5, -1.0, 0.5]])
+_IDENTITY = torch.tensor([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+
+# The five raw stencils; with spacings they combine into the four features:
+# (id, sx / dx, sy / dy, lap_x / dx^2 + lap_y / dy^2).
+RAW_STENCILS = torch.stack([_IDENTITY, _SOBEL_X, _SOBEL_X.T, _LAP_X, _LAP_X.T])
+
+Spacing = float | torch.Tensor  # a scalar, or a per-pixel map broadcastable to [B, 1, H, W]
+
+
+@dataclass
+class NCAConfig:
+    channels: int = 12  # state channels per cell; 0..2 are RGB
+    hidden: int = 96  # width of the MLP's hidden layer
+    noise_level: float = 1.0  # seed s0 = (U[0,1) - 0.5) * noise_level
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def perception_stencils(dx: float = 1.0, dy: float = 1.0) -> torch.Tensor:
+    """The four 3x3 stencils [id, sobel_x/dx, sobel_y/dy, laplacian] for scalar spacings."""
+    id_, sx, sy, lx, ly = RAW_STENCILS
+    return torch.stack([id_, sx / dx, sy / dy, lx / dx**2 + ly / dy**2])
+
+
+def circular_pad(x: torch.Tensor) -> torch.Tensor:
+    return F.pad(x, (1, 1, 1, 1), mode="circular")
+
+
+class NoiseNCA(nn.Module):
+    def __init__(self, config: NCAConfig | None = None):
+        super().__init__()
+        self.config = config or NCAConfig()
+        c, h = self.config.channels, self.config.hidden
+        self.w1 = nn.Conv2d(c * FEATURES_PER_CHANNEL, h, 1)
+        self.w2 = nn.Conv2d(h, c, 1, bias=False)
+        nn.init.xavier_normal_(self.w1.weight, gain=0.2)
+        nn.init.zeros_(self.w1.bias)
+        nn.init.zeros_(self.w2.weight)  # start from the identity dynamics ds/dt = 0
+        self.register_buffer("_unit_stencils", self._grouped(perception_stencils()), persistent=False)
+
+    def _grouped(self, stencils: torch.Tensor) -> torch.Tensor:
+        # One grouped convolution does all channels at once: output 4c+f = filter f on channel c.
+        return stencils.repeat(self.config.channels, 1, 1).unsqueeze(1)
+
+    def perceive(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
+        """Perception features [B, 4C, H, W] in channel-major order (4c + f)."""
+        c = self.config.channels
+        padded = circular_pad(s)
+        if not torch.is_tensor(dx) and not torch.is_tensor(dy):
+            weight = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(perception_stencils(dx, dy)).to(s)
+            return F.conv2d(padded, weight, groups=c)
+        # Per-pixel spacings: the raw stencils, then scale and combine per pixel.
+        b, _, h, w = s.shape
+        raw = F.conv2d(padded, RAW_STENCILS.to(s).repeat(c, 1, 1).unsqueeze(1), groups=c).view(b, c, 5, h, w)
+        inv_dx = 1.0 / torch.as_tensor(dx, dtype=s.dtype).expand(b, 1, h, w)
+        inv_dy = 1.0 / torch.as_tensor(dy, dtype=s.dtype).expand(b, 1, h, w)
+        feats = torch.stack(
+            [
+                raw[:, :, 0],
+                raw[:, :, 1] * inv_dx,
+                raw[:, :, 2] * inv_dy,
+                raw[:, :, 3] * inv_dx**2 + raw[:, :, 4] * inv_dy**2,
+            ],
+            dim=2,
+        )
+        return feats.reshape(b, c * FEATURES_PER_CHANNEL, h, w)
+
+    def field(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
+        """ds/dt = W2 . relu(W1 . perc(s) + b1); the fast path for scalar spacings (see fast_field)."""
+        if torch.is_tensor(dx) or torch.is_tensor(dy):
+            return self.field_reference(s, dx, dy)
+        c, h = self.config.channels, self.config.hidden
+        stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(perception_stencils(dx, dy)).to(s)
+        return fast_field(s, stencils, self.w1.weight.view(h, 4 * c), self.w1.bias, self.w2.weight.view(c, h))
+
+    def field_reference(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
+        """The same field through plain autograd modules: the readable definition, and the baseline."""
+        return self.w2(torch.relu(self.w1(self.perceive(s, dx, dy))))
+
+    def step(self, s: torch.Tensor, tableau: Tableau, dt: float, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
+        return rk_step(lambda _t, y: self.field(y, dx, dy), s, 0.0, dt, tableau)
+
+    def rollout(self, s: torch.Tensor, tableau: Tableau, dt: float, steps: int, **spacing: Spacing) -> torch.Tensor:
+        s = s.contiguous(memory_format=torch.channels_last)  # the layout fast_field keeps
+        for _ in range(steps):
+            s = self.step(s, tableau, dt, **spacing)
+        return s
+
+    def seed(self, seed: int, batch: int, height: int, width: int) -> torch.Tensor:
+        cfg = self.config
+        return seeded_states(seed, batch, cfg.channels, height, width, cfg.noise_level).to(self.w1.weight.device)
+
+    def forward(self, s: torch.Tensor, tableau: Tableau, dt: float = 1.0) -> torch.Tensor:
+        return self.step(s, tableau, dt)
+
+
+def to_rgb(s: torch.Tensor) -> torch.Tensor:
+    """The RGB image of a state, unclamped: what the loss sees (the overflow term keeps it in range)."""
+    return s[:, :3] + 0.5
+
+
+def to_display_rgb(s: torch.Tensor) -> torch.Tensor:
+    """RGB clamped to [0, 1], for pictures only."""
+    return to_rgb(s).clamp(0.0, 1.0)

@@ -1,0 +1,135 @@
+"""The whole study: train one model per (texture, training solver), evaluate every model with every
+test solver and dt, then write Tables II-VI (Markdown + CSV) and the figures.
+
+Every stage is resumable: a trained model is reused when its export exists (an interrupted
+training resumes from its checkpoint), and evaluation reuses finished models' partial results.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .evaluate import EvalConfig, evaluate, read_results
+from .study_plots import plot_loss_vs_dt, texture_grid
+from .study_tables import aggregate, axes, convergence_table, loss_table, to_markdown, wilcoxon_tables
+from .train import TrainConfig, checkpoint_path, train
+
+PAPER_TEXTURES = (
+    "banded_0037 bubbly_0101 bumpy_0081 calm_water_4 chequered_0050 cobwebbed_0059 cracked_0085 crosshatched_0121 "
+    "dotted_0201 fibrous_0145 flames grid_0002 honeycombed_0061 ink interlaced_0081 polka-dotted_0121 sea_2 smoke_2 "
+    "spiralled_0040 woven_0121"
+).split()
+
+
+@dataclass
+class Preset:
+    textures: tuple[str, ...]  # texture names (files in textures_dir, any extension)
+    train_solvers: tuple[str, ...]  # one model per texture and training solver
+    train: TrainConfig  # the template for every training run (image and out_dir filled in)
+    eval: EvalConfig  # the template for the evaluation (models filled in)
+
+
+PRESETS: dict[str, Preset] = {
+    # The seed paper: 20 textures, 128 px, 3000 iterations, 1000 time units, 10 runs. GPU-scale.
+    "paper": Preset(tuple(PAPER_TEXTURES), ("euler", "heun", "rk4"), TrainConfig(), EvalConfig()),
+    # The whole pipeline on a 2-core CPU in about 15 minutes: 3 textures at 64 px.
+    "quick": Preset(
+        ("bubbly_0101", "chequered_0050", "dotted_0201"),
+        ("euler", "heun", "rk4"),
+        TrainConfig(iterations=120, image_size=64, seed_size=64, pool_size=64, rollout_min=8, rollout_max=16, lr_milestones=(80, 100), checkpoint_every=40),
+        EvalConfig(horizon=64.0, window=16.0, loss_every=4.0, runs=3, size=64, dts=(1.0, 0.5, 0.1)),
+    ),
+    # What the test suite runs: every stage, tiny.
+    "smoke": Preset(
+        ("bubbly_0101", "dotted_0201"),
+        ("euler", "heun", "rk4"),
+        TrainConfig(iterations=3, image_size=32, seed_size=32, pool_size=8, batch_size=2, rollout_min=2, rollout_max=4, loss_samples=128, checkpoint_every=2),
+        EvalConfig(horizon=4.0, window=2.0, loss_every=1.0, runs=2, size=32, dts=(1.0, 0.5)),
+    ),
+}
+
+
+def find_texture(textures_dir: Path, name: str) -> Path:
+    matches = sorted(p for p in textures_dir.glob(f"{name}.*") if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
+    if not matches:
+        raise FileNotFoundError(f"texture {name!r} not found in {textures_dir}")
+    return matches[0]
+
+
+def train_all(preset: Preset, textures_dir: Path, out: Path, progress: bool) -> list[str]:
+    """Train (or reuse) every model; returns their export folders."""
+    exports = []
+    for tex in preset.textures:
+        image = find_texture(textures_dir, tex)
+        for solver in preset.train_solvers:
+            run_dir = out / "models" / f"{tex}-{solver}"
+            export = run_dir / "export"
+            if not (export / "model.json").exists():
+                cfg = replace(preset.train, image=str(image), out_dir=str(run_dir), solver=solver, progress=progress)
+                train(cfg, resume=checkpoint_path(run_dir).exists())
+            exports.append(str(export))
+    return exports
+
+
+def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) -> dict[str, list[dict]]:
+    """Tables as Markdown (tables.md) and one CSV each, plus the figures."""
+    points = aggregate(rows)
+    ax = axes(points)
+    tables = {"table2_convergence": convergence_table(points, ax), "table3_loss": loss_table(points, ax), **wilcoxon_tables(points, ax)}
+    out.mkdir(parents=True, exist_ok=True)
+    titles = {
+        "table2_convergence": "Table II: convergence ratio (share of textures with no diverged run)",
+        "table3_loss": "Table III: mean loss over converged textures",
+        "table4_train_solvers": "Table IV: training solvers compared (paired over textures, fixed test solver and dt)",
+        "table5_test_solvers": "Table V: test solvers compared (paired over textures, fixed training solver and dt)",
+        "table6_step_sizes": "Table VI: step sizes compared (paired over textures, fixed train-test pair)",
+    }
+    md = [f"# Study results\n\n{len(ax.textures)} textures: {', '.join(ax.textures)}.\n"
+          "Wilcoxon: two-sided signed-rank test of A vs B; `median_diff` = median of A - B; "
+          "`A lower` means A had the lower (better) loss.\n"]
+    for name, rows_ in tables.items():
+        md.append(f"## {titles[name]}\n\n{to_markdown(rows_)}")
+        with open(out / f"{name}.csv", "w", newline="") as f:
+            if rows_:
+                w = csv.DictWriter(f, fieldnames=list(rows_[0]))
+                w.writeheader()
+                w.writerows(rows_)
+    (out / "tables.md").write_text("\n".join(md))
+    plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
+    if images_dir is not None and images_dir.exists():
+        models = sorted({r["model"] for r in rows})
+        texture_grid(images_dir, models, ax.test, ax.dts, out / "textures.png")
+    return tables
+
+
+def run_study(preset_name: str, textures_dir: Path, out: Path, progress: bool = True, overrides: dict | None = None) -> dict:
+    try:
+        preset = PRESETS[preset_name]
+    except KeyError:
+        raise ValueError(f"unknown preset {preset_name!r}; choose one of {', '.join(PRESETS)}") from None
+    if overrides:
+        preset = replace(preset, **overrides)
+    timings = {}
+    t0 = time.perf_counter()
+    exports = train_all(preset, textures_dir, out, progress)
+    timings["train_seconds"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    ecfg = replace(preset.eval, models=exports, textures_dir=str(textures_dir), out=str(out / "eval"), progress=progress)
+    rows = evaluate(ecfg)
+    timings["eval_seconds"] = time.perf_counter() - t1
+    tables = write_tables(rows, out, out / "eval" / "images")
+    timings["total_seconds"] = time.perf_counter() - t0
+    (out / "timings.json").write_text(json.dumps(timings, indent=2))
+    return {"tables": tables, "rows": rows, "timings": timings}
+
+
+def tables_from_results(results: str | Path, out: Path) -> dict:
+    rows = read_results(results)
+    images = Path(results) / "images" if Path(results).is_dir() else Path(results).parent / "images"
+    return write_tables(rows, out, images)
+
+

@@ -1,0 +1,65 @@
+"""The study's figures: loss versus dt per train/test pair, and a grid of synthesized textures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from .study_tables import Axes  # noqa: E402
+
+
+def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
+    """One panel per (train, test) pair: thin line per texture, thick line the mean; x marks divergence."""
+    fig, grid = plt.subplots(len(ax.train), len(ax.test), figsize=(3.2 * len(ax.test), 2.6 * len(ax.train)), squeeze=False, sharex=True, sharey=True)
+    for i, tr in enumerate(ax.train):
+        for j, te in enumerate(ax.test):
+            panel = grid[i][j]
+            mean = []
+            for t in ax.textures:
+                ys = [points.get((t, tr, te, dt)) for dt in ax.dts]
+                panel.plot(ax.dts, [p.score if p else math.nan for p in ys], lw=0.7, alpha=0.5)
+                for dt, p in zip(ax.dts, ys):
+                    if p and p.diverged:
+                        panel.plot([dt], [panel.get_ylim()[1] if panel.lines else 1.0], "rx")
+            for dt in ax.dts:
+                s = [points[(t, tr, te, dt)].score for t in ax.textures if (t, tr, te, dt) in points]
+                s = [v for v in s if not math.isnan(v)]
+                mean.append(np.mean(s) if s else math.nan)
+            panel.plot(ax.dts, mean, "k-o", lw=2, ms=3)
+            panel.set_xscale("log")
+            panel.set_title(f"train {tr} / test {te}", fontsize=9)
+            if j == 0:
+                panel.set_ylabel("loss")
+            if i == len(ax.train) - 1:
+                panel.set_xlabel("dt")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def texture_grid(images_dir: Path, models: list[str], solvers: list[str], dts: list[float], path: Path) -> None:
+    """Rows = models, columns = (test solver, dt): the final state of run 0."""
+    cols = [(s, d) for s in solvers for d in dts]
+    fig, grid = plt.subplots(len(models), len(cols), figsize=(1.3 * len(cols), 1.4 * len(models)), squeeze=False)
+    for i, m in enumerate(models):
+        for j, (s, d) in enumerate(cols):
+            panel = grid[i][j]
+            f = images_dir / f"{m}__{s}__dt{d:g}.png"
+            if f.exists():
+                panel.imshow(np.asarray(Image.open(f)))
+            panel.set_xticks([])
+            panel.set_yticks([])
+            if i == 0:
+                panel.set_title(f"{s}\ndt={d:g}", fontsize=7)
+            if j == 0:
+                panel.set_ylabel(m, fontsize=6, rotation=0, ha="right", va="center")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
