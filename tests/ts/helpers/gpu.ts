@@ -40,6 +40,14 @@ export function getGpu(): Promise<GpuHandle | null> {
   return handle;
 }
 
+/** A fresh device (an adapter can create only one device, so each gets its own adapter). */
+export async function newDevice(label: string): Promise<GPUDevice> {
+  const h = await getGpu();
+  const adapter = await h?.gpu?.requestAdapter();
+  if (!adapter) throw new Error('no adapter');
+  return adapter.requestDevice({ label });
+}
+
 /**
  * Drops the reference to Dawn's GPU object so Node can exit (dawn.node keeps the
  * process alive while it is reachable); call from afterAll after destroying devices.

@@ -1,0 +1,124 @@
+import { afterAll, describe, expect, it } from 'vitest';
+import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { DeviceLostError, NoAdapterError, OnnxMissingError, WebGPUUnavailableError } from '../../src/errors.js';
+import { createEngine } from '../../src/factory.js';
+import { acquireDevice } from '../../src/gpu/device.js';
+import { GpuEngine } from '../../src/gpu/gpu-engine.js';
+import { loadGolden } from './helpers/fixtures.js';
+import { getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+
+const golden = loadGolden();
+const size = { width: 32, height: 32, seed: 1 };
+const gpuHandle = await getGpu();
+
+afterAll(async () => {
+  await releaseGpu();
+});
+
+describe('capability boundary', () => {
+  it('no WebGPU at all is a WebGPUUnavailableError', async () => {
+    await expect(acquireDevice(undefined)).rejects.toBeInstanceOf(WebGPUUnavailableError);
+  });
+
+  // A GPU object whose adapter request finds nothing: what a browser with WebGPU
+  // but no usable adapter returns.
+  const noAdapter = { requestAdapter: () => Promise.resolve(null) } as unknown as GPU;
+
+  it('no adapter is a NoAdapterError', async () => {
+    await expect(acquireDevice(noAdapter)).rejects.toBeInstanceOf(NoAdapterError);
+  });
+
+  it('the factory falls back to the CPU engine without an adapter, and needs the ONNX for it', async () => {
+    const e = await createEngine({ model: golden.model, onnx: golden.onnx }, { ...size, gpu: noAdapter });
+    try {
+      expect(e).toBeInstanceOf(CpuEngine);
+      expect(e.backend).toBe('cpu');
+    } finally {
+      e.destroy();
+    }
+    await expect(createEngine({ model: golden.model }, { ...size, gpu: noAdapter })).rejects.toBeInstanceOf(OnnxMissingError);
+    await expect(createEngine({ model: golden.model, onnx: golden.onnx }, { ...size, gpu: noAdapter, backend: 'webgpu' })).rejects.toBeInstanceOf(NoAdapterError);
+  });
+});
+
+describe.skipIf(gpuHandle === null)('WebGPU engine lifecycle (Dawn)', () => {
+  it('the factory picks WebGPU when an adapter exists, and destroys the device it created', async () => {
+    const e = await createEngine({ model: golden.model, onnx: golden.onnx }, { ...size, ...(gpuHandle?.gpu ? { gpu: gpuHandle.gpu } : {}) });
+    expect(e).toBeInstanceOf(GpuEngine);
+    const device = (e as GpuEngine).device;
+    await e.step(1);
+    e.destroy();
+    const info = await device.lost;
+    expect(info.reason).toBe('destroyed');
+  });
+
+  it('create/destroy many engines leaves no live buffers (counted on the device)', async () => {
+    const device = await newDevice('nca leak test device');
+    let live = 0;
+    let created = 0;
+    const createBuffer = device.createBuffer.bind(device);
+    device.createBuffer = (desc: GPUBufferDescriptor): GPUBuffer => {
+      const buffer = createBuffer(desc);
+      live++;
+      created++;
+      let destroyed = false;
+      const destroy = buffer.destroy.bind(buffer);
+      buffer.destroy = (): undefined => {
+        if (!destroyed) live--;
+        destroyed = true;
+        return destroy();
+      };
+      return buffer;
+    };
+    try {
+      await withValidation(device, async () => {
+        for (let i = 0; i < 25; i++) {
+          const e = await GpuEngine.create(golden.model, { ...size, device, solver: i % 2 ? 'rk4' : 'heun' });
+          await e.step(1);
+          await e.readState();
+          e.setSolver('euler');
+          e.setDt(0.5);
+          await e.reset(i);
+          expect(e.liveBuffers).toBeGreaterThan(0);
+          e.destroy();
+          expect(e.liveBuffers).toBe(0);
+        }
+      });
+      expect(created).toBeGreaterThan(25 * 10);
+      expect(live).toBe(0);
+    } finally {
+      device.destroy();
+    }
+  });
+
+  it('a lost device reaches the host as an event, then calls throw DeviceLostError', async () => {
+    const device = await newDevice('nca device-lost test device');
+    const e = await GpuEngine.create(golden.model, { ...size, device });
+    const lost: string[] = [];
+    e.on('devicelost', (ev) => lost.push(ev.reason));
+    // The engine does not own this device, so losing it is news to the engine.
+    device.destroy();
+    await device.lost;
+    await Promise.resolve();
+    expect(lost).toEqual(['destroyed']);
+    expect(() => e.step()).toThrow(DeviceLostError);
+    e.destroy();
+  });
+
+  it('uncaptured GPU errors reach the host as events', async () => {
+    const device = await newDevice('nca uncaptured-error test device');
+    const e = await GpuEngine.create(golden.model, { ...size, device });
+    try {
+      const errors: string[] = [];
+      e.on('gpuerror', (ev) => errors.push(ev.message));
+      // MAP_READ may only be combined with COPY_DST: a validation error nobody captures.
+      device.createBuffer({ label: 'nca deliberately invalid', size: 16, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.STORAGE });
+      await device.queue.onSubmittedWorkDone();
+      for (let i = 0; i < 20 && errors.length === 0; i++) await new Promise((r) => setTimeout(r, 10));
+      expect(errors.length).toBeGreaterThan(0);
+    } finally {
+      e.destroy();
+      device.destroy();
+    }
+  });
+});
