@@ -61,6 +61,7 @@ class NoiseNCA(nn.Module):
         nn.init.xavier_normal_(self.w1.weight, gain=0.2)
         nn.init.zeros_(self.w1.bias)
         nn.init.zeros_(self.w2.weight)  # start from the identity dynamics ds/dt = 0
+        self.use_fast_field = True  # False: plain autograd modules (the benchmark's baseline)
         self.register_buffer("_unit_stencils", self._grouped(perception_stencils()), persistent=False)
 
     def _grouped(self, stencils: torch.Tensor) -> torch.Tensor:
@@ -92,7 +93,7 @@ class NoiseNCA(nn.Module):
 
     def field(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
         """ds/dt = W2 . relu(W1 . perc(s) + b1); the fast path for scalar spacings (see fast_field)."""
-        if torch.is_tensor(dx) or torch.is_tensor(dy):
+        if torch.is_tensor(dx) or torch.is_tensor(dy) or not self.use_fast_field:
             return self.field_reference(s, dx, dy)
         c, h = self.config.channels, self.config.hidden
         stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(perception_stencils(dx, dy)).to(s)

@@ -101,6 +101,15 @@ def _normalise_gradients(model: NoiseNCA) -> None:
             p.grad /= p.grad.norm() + 1e-8
 
 
+def training_step(model: NoiseNCA, loss_fn: TextureLoss, x: torch.Tensor, tableau, dt: float, steps: int, overflow_weight: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Roll out, score, backpropagate and normalise the gradients; returns (final states, loss)."""
+    x = model.rollout(x, tableau, dt, steps)
+    loss = loss_fn(to_rgb(x)).mean() + overflow_weight * overflow_loss(x)
+    loss.backward()
+    _normalise_gradients(model)
+    return x, loss
+
+
 def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
     _check(cfg)
     configure_threads()
@@ -165,12 +174,8 @@ def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
             fresh_seed += 1
         duration = cfg.rollout_min + (cfg.rollout_max - cfg.rollout_min) * torch.rand(()).item()
         steps = max(1, round(duration / cfg.dt))
-        x = model.rollout(x, tableau, cfg.dt, steps)
-        texture = loss_fn(to_rgb(x)).mean()
-        loss = texture + cfg.overflow_weight * overflow_loss(x)
         opt.zero_grad(set_to_none=True)
-        loss.backward()
-        _normalise_gradients(model)
+        x, loss = training_step(model, loss_fn, x, tableau, cfg.dt, steps, cfg.overflow_weight)
         opt.step()
         sched.step()
         pool[idx] = x.detach()
