@@ -10,12 +10,12 @@ export interface Row {
 }
 
 /**
- * Runs `chunk(n)` (which takes n steps and resolves when they are done) after one
- * warm-up step, doubling n until `budgetMs` is spent; returns steps per second over
- * the timed part.
+ * Runs `chunk(n)` (which takes n steps and resolves when they are done), after one
+ * warm-up step when `warmup` (pipeline compilation), doubling n until `budgetMs` is
+ * spent; returns steps per second over the timed part.
  */
-export async function stepsPerSecond(chunk: (n: number) => Promise<void>, budgetMs: number, maxSteps: number): Promise<number> {
-  await chunk(1);
+export async function stepsPerSecond(chunk: (n: number) => Promise<void>, budgetMs: number, maxSteps: number, warmup = true): Promise<number> {
+  if (warmup) await chunk(1);
   let steps = 0;
   let n = 1;
   const t0 = performance.now();

@@ -7,6 +7,9 @@ import { createServer } from 'vite';
 
 const root = resolve(import.meta.dirname, '..');
 const args = new Set(process.argv.slice(2));
+// --sizes=64,128 limits the grids (default 64, 128, 256).
+const sizesArg = process.argv.find((a) => a.startsWith('--sizes='));
+const sizes = sizesArg ? sizesArg.slice(8).split(',').map(Number) : [64, 128, 256];
 const modelDir = process.env.NCA_BENCH_MODEL ?? resolve(root, 'tests/fixtures/golden');
 const ICDS = ['/usr/share/vulkan/icd.d/lvp_icd.x86_64.json', '/usr/lib/chromium/vk_swiftshader_icd.json'];
 if (!process.env.VK_ICD_FILENAMES) {
@@ -26,14 +29,14 @@ try {
   if (!args.has('--browser-only')) {
     process.stderr.write(`node: ${modelDir}\n`);
     const mod = await server.ssrLoadModule('/bench/node-bench.ts');
-    adapters.node = await mod.runNodeBench(modelDir, report);
+    adapters.node = await mod.runNodeBench(modelDir, report, sizes);
   }
   if (!args.has('--node-only')) {
     await server.listen();
     const address = server.httpServer?.address();
     const port = typeof address === 'object' && address ? address.port : 5173;
     const { runBrowserBench } = await import('./browser-driver.mjs');
-    const result = await runBrowserBench(`http://127.0.0.1:${port}`, modelDir, root, report);
+    const result = await runBrowserBench(`http://127.0.0.1:${port}`, modelDir, root, report, sizes);
     adapters.chromium = result.adapter;
   }
 } finally {
@@ -45,7 +48,7 @@ printTable(rows, adapters);
 function printTable(rows, adapters) {
   const engines = [...new Set(rows.map((r) => `${r.env}|${r.engine}`))];
   const cols = [];
-  for (const size of [64, 128, 256]) for (const solver of ['euler', 'heun', 'rk4']) cols.push({ size, solver });
+  for (const size of sizes) for (const solver of ['euler', 'heun', 'rk4']) cols.push({ size, solver });
   const head = ['env', 'engine', ...cols.map((c) => `${c.solver}@${c.size}`)];
   const lines = engines.map((key) => {
     const [env, engine] = key.split('|');
@@ -64,7 +67,7 @@ function printTable(rows, adapters) {
   for (const l of lines) console.log(row(l));
   const notes = [...new Set(rows.filter((r) => r.note).map((r) => `${r.engine}: ${r.note}`))];
   for (const n of notes) console.log(`  note: ${n}`);
-  for (const size of [64, 128, 256]) {
+  for (const size of sizes) {
     for (const solver of ['euler', 'heun', 'rk4']) {
       const ours = rows.find((r) => r.env === 'chromium' && r.engine.startsWith('ours: WGSL') && r.size === size && r.solver === solver);
       const ort = rows.find((r) => r.env === 'chromium' && r.engine.startsWith('ORT webgpu') && r.size === size && r.solver === solver);

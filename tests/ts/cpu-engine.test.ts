@@ -1,5 +1,6 @@
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
 import { loadGolden, maxAbs, maxAbsDiff } from './helpers/fixtures.js';
 
@@ -33,6 +34,19 @@ describe('CPU engine vs PyTorch golden fixtures', () => {
     expect(maxAbsDiff(c.state, golden.initial)).toBeGreaterThan(100 * TOLERANCE);
     expect(err).toBeLessThanOrEqual(TOLERANCE);
     expect(engine.steps).toBe(c.steps);
+  });
+});
+
+describe.skipIf(golden.field === undefined)('field.onnx through onnxruntime-web wasm', () => {
+  it('f(initial) equals the PyTorch field within 1e-5', async () => {
+    const field = await OrtField.create(golden.onnx, golden.model.channels, golden.height, golden.width);
+    try {
+      const out = new Float32Array(golden.initial.length);
+      await field.evaluate(golden.initial, out);
+      expect(maxAbsDiff(out, golden.field ?? new Float32Array(0))).toBeLessThanOrEqual(1e-5);
+    } finally {
+      await field.release();
+    }
   });
 });
 

@@ -32,6 +32,8 @@ export interface Golden {
   readonly seed: number;
   readonly noiseLevel: number;
   readonly initial: Float32Array;
+  /** f(initial) at dx = dy = 1, when the fixture carries it. */
+  readonly field?: Float32Array;
   readonly cases: readonly GoldenCase[];
 }
 
@@ -51,6 +53,7 @@ interface RawGolden {
   seed: number;
   noise_level: number;
   initial: string;
+  field?: string;
   cases: RawCase[];
 }
 
@@ -74,6 +77,7 @@ export function loadGolden(): Golden {
     seed: raw.seed,
     noiseLevel: raw.noise_level,
     initial: decodeFloat32(raw.initial, n, 'initial'),
+    ...(raw.field ? { field: decodeFloat32(raw.field, n, 'field') } : {}),
     cases: raw.cases.map((c, i) => ({
       solver: c.solver,
       dt: c.dt,
