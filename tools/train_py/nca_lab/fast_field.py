@@ -21,9 +21,19 @@ DEFAULT_CHUNK = 4096  # rows per chunk: 4096 x 96 floats = 1.5 MiB of hidden act
 
 
 def circular_pad_hw(x: torch.Tensor) -> torch.Tensor:
-    """Circular padding by one cell on H and W, keeping x's memory format."""
-    x = torch.cat([x[:, :, -1:], x, x[:, :, :1]], 2)
-    return torch.cat([x[:, :, :, -1:], x, x[:, :, :, :1]], 3)
+    """Circular padding by one cell on H and W into a channels-last buffer.
+
+    One pass over the interior plus the four edges (torch.cat twice would copy everything twice).
+    Not differentiable by autograd: only used inside _Field, which has its own backward.
+    """
+    b, c, h, w = x.shape
+    out = torch.empty((b, c, h + 2, w + 2), dtype=x.dtype, device=x.device, memory_format=CHANNELS_LAST)
+    out[:, :, 1:-1, 1:-1] = x
+    out[:, :, 0, 1:-1] = x[:, :, -1]
+    out[:, :, -1, 1:-1] = x[:, :, 0]
+    out[:, :, :, 0] = out[:, :, :, -2]  # columns last, so the corners wrap too
+    out[:, :, :, -1] = out[:, :, :, 1]
+    return out
 
 
 def _hidden(rows: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor) -> torch.Tensor:

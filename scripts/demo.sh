@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# Serve the demo page with the bundled models (http://127.0.0.1:5173 unless PORT is set).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup-node.sh
+exec npx vite --host "${HOST:-127.0.0.1}" --port "${PORT:-5173}" --strictPort
