@@ -5,14 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Node packages, pinned by package-lock.json: reinstall only when the lock changed.
-stamp=node_modules/.lock-sha256
-want=$(sha256sum package-lock.json | cut -d' ' -f1)
-if [[ ! -f $stamp || $(cat "$stamp") != "$want" ]]; then
-  echo "test-ts: npm ci"
-  npm ci --no-audit --no-fund --loglevel=error
-  echo "$want" > "$stamp"
-fi
+# Node packages, pinned by package-lock.json: reinstalled only when the lock changed.
+scripts/setup-node.sh
 
 # A software Vulkan driver for Dawn (npm `webgpu`): the Vulkan loader plus SwiftShader,
 # which Debian ships inside its chromium package. Without them the GPU tests skip.
