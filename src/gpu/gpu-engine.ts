@@ -1,13 +1,11 @@
-import type { EngineEvents, EngineOptions, NcaEngine, RenderView } from '../engine.js';
-import { DEFAULT_DIVERGENCE_BOUND } from '../engine.js';
-import { DeviceLostError, EngineConfigError, EngineDestroyedError } from '../errors.js';
-import { Emitter } from '../events.js';
+import type { EngineOptions, NcaEngine, RenderView } from '../engine.js';
+import { defaultSolver, EngineCore } from '../engine-core.js';
+import { DeviceLostError, EngineConfigError } from '../errors.js';
 import type { NcaModel } from '../model.js';
-import { checkGrid, checkSeed, expandPositive, snapshot, type ScalarOrMap } from '../params.js';
+import { checkGrid, expandPositive, type ScalarOrMap } from '../params.js';
 import { viewChannel } from '../render-rgba.js';
-import { planStep, runSteps, type StepBackend, type StepPlan } from '../solver.js';
-import { isSolverName, TABLEAUX, type SolverName } from '../tableaux.js';
-import { defaultSolver } from '../cpu/cpu-engine.js';
+import { runSteps, type StepBackend } from '../solver.js';
+import { TABLEAUX, type SolverName } from '../tableaux.js';
 import { acquireDevice } from './device.js';
 import { encodeParams, entries, MAX_COMBINE_TERMS } from './layout.js';
 import { interleave2, packW1, packW2t, unpackState } from './pack.js';
@@ -29,13 +27,9 @@ const MAX_STAGES = Math.max(...Object.values(TABLEAUX).map((t) => t.b.length));
 const UNIFORM_SLOT = 256;
 
 /** The WGSL engine: fused field kernel, stage-combination kernel, seeding, render, divergence check. */
-export class GpuEngine implements NcaEngine {
+export class GpuEngine extends EngineCore implements NcaEngine {
   readonly backend = 'webgpu' as const;
-  readonly channels: number;
-  readonly width: number;
-  readonly height: number;
   readonly device: GPUDevice;
-  private readonly events = new Emitter<EngineEvents>();
   private readonly res: GpuResources;
   private readonly pipelines: KernelPipelines;
   private readonly c4: number;
@@ -59,20 +53,13 @@ export class GpuEngine implements NcaEngine {
     readonly flag: GPUBuffer;
     readonly flagRead: GPUBuffer;
   };
-  private plan!: StepPlan;
   /** Uniform slot of each combine op of the plan, by op index. */
   private combineSlots: number[] = [];
   private readonly tunables: Tunables;
   private bindGroups = new Map<string, GPUBindGroup>();
   /** Which of the two state buffers holds the current state. */
   private current = 0;
-  private dtValue: ScalarOrMap = 1;
-  private seed: number;
-  private stepCount = 0;
-  private divergedLatch = false;
-  private isDestroyed = false;
   private lost: DeviceLostError | undefined;
-  private queue: Promise<unknown> = Promise.resolve();
   private readonly contexts = new WeakMap<object, { context: GPUCanvasContext; format: GPUTextureFormat }>();
   private readonly onError = (e: Event): void => {
     const err = (e as GPUUncapturedErrorEvent).error;
@@ -83,14 +70,11 @@ export class GpuEngine implements NcaEngine {
     device: GPUDevice,
     private readonly ownsDevice: boolean,
     readonly adapterName: string,
-    private readonly model: NcaModel,
+    model: NcaModel,
     options: GpuEngineOptions,
   ) {
+    super(model, options);
     this.device = device;
-    this.channels = model.channels;
-    this.width = options.width;
-    this.height = options.height;
-    this.seed = checkSeed(options.seed ?? 0);
     this.c4 = channelQuads(model.channels);
     const cells = this.width * this.height;
     this.bytesPerState = cells * this.c4 * 16;
@@ -128,8 +112,7 @@ export class GpuEngine implements NcaEngine {
     };
     const q = device.queue;
     q.writeBuffer(this.buffers.fieldParams, 0, encodeParams('field', { width: this.width, height: this.height }));
-    const bound = options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND;
-    q.writeBuffer(this.buffers.checkParams, 0, encodeParams('check', { width: this.width, height: this.height, bound }));
+    q.writeBuffer(this.buffers.checkParams, 0, encodeParams('check', { width: this.width, height: this.height, bound: this.divergenceBound }));
     this.setSolver(options.solver ?? defaultSolver(model));
     this.setDt(options.dt ?? 1);
     this.setSpacing(options.dx ?? 1, options.dy ?? 1);
@@ -155,23 +138,8 @@ export class GpuEngine implements NcaEngine {
     }
   }
 
-  get solver(): SolverName {
-    return this.plan.tableau.name;
-  }
-  get dt(): ScalarOrMap {
-    return snapshot(this.dtValue);
-  }
-  get steps(): number {
-    return this.stepCount;
-  }
-  get destroyed(): boolean {
-    return this.isDestroyed;
-  }
-
   setSolver(solver: SolverName): void {
-    this.alive('setSolver');
-    if (!isSolverName(solver)) throw new EngineConfigError('solver', `unknown solver ${JSON.stringify(solver)}`);
-    const plan = planStep(TABLEAUX[solver]);
+    const plan = this.planFor(solver);
     let slot = 0;
     const slots: number[] = [];
     for (const op of plan.ops) {
@@ -194,7 +162,7 @@ export class GpuEngine implements NcaEngine {
     this.alive('setDt');
     const map = expandPositive(dt, 'dt', this.width, this.height);
     this.device.queue.writeBuffer(this.buffers.dt, 0, map);
-    this.dtValue = snapshot(dt);
+    this.rememberDt(dt);
   }
 
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
@@ -205,7 +173,7 @@ export class GpuEngine implements NcaEngine {
 
   step(n = 1): Promise<void> {
     this.usable('step');
-    if (!Number.isInteger(n) || n < 0) throw new EngineConfigError('n', `must be a non-negative integer, got ${n}`);
+    this.checkStepCount(n);
     return this.enqueue(async () => {
       const encoder = this.device.createCommandEncoder({ label: `nca step x${n}` });
       encoder.clearBuffer(this.buffers.flag);
@@ -222,20 +190,16 @@ export class GpuEngine implements NcaEngine {
       await this.buffers.flagRead.mapAsync(GPUMapMode.READ);
       const flag = new Uint32Array(this.buffers.flagRead.getMappedRange())[0] ?? 0;
       this.buffers.flagRead.unmap();
-      if (flag !== 0 && !this.divergedLatch) {
-        this.divergedLatch = true;
-        this.events.emit('diverged', { step: steps, reason: flag & 1 ? 'nonfinite' : 'overflow' });
-      }
+      if (flag !== 0) this.reportDivergence(flag & 1 ? 'nonfinite' : 'overflow', steps);
     });
   }
 
   reset(seed?: number): Promise<void> {
     this.usable('reset');
-    if (seed !== undefined) this.seed = checkSeed(seed);
+    this.resetSeed(seed);
     return this.enqueue(() => {
       this.seedState();
-      this.stepCount = 0;
-      this.divergedLatch = false;
+      this.afterReset();
       return this.device.queue.onSubmittedWorkDone();
     });
   }
@@ -297,10 +261,6 @@ export class GpuEngine implements NcaEngine {
     pass.draw(3);
     pass.end();
     this.device.queue.submit([encoder.finish()]);
-  }
-
-  on<K extends keyof EngineEvents>(type: K, listener: (event: EngineEvents[K]) => void): () => void {
-    return this.events.on(type, listener);
   }
 
   destroy(): void {
@@ -399,21 +359,8 @@ export class GpuEngine implements NcaEngine {
     return group;
   }
 
-  private enqueue<T>(work: () => Promise<T>): Promise<T> {
-    const result = this.queue.then(() => {
-      this.usable('queued work');
-      return work();
-    });
-    this.queue = result.catch(() => undefined);
-    return result;
-  }
-
-  private alive(what: string): void {
-    if (this.isDestroyed) throw new EngineDestroyedError(what);
-  }
-
-  private usable(what: string): void {
-    this.alive(what);
+  protected override usable(what: string): void {
+    super.usable(what);
     if (this.lost) throw this.lost;
   }
 }

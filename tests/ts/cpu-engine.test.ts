@@ -2,7 +2,7 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
-import { loadGolden, maxAbs, maxAbsDiff } from './helpers/fixtures.js';
+import { loadGolden, maxAbs, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 
 // The CPU engine (onnxruntime-web wasm + TypeScript stages) against the PyTorch golden
 // fixtures. Tolerance: max abs error <= 1e-4 (tests/fixtures/README.md).
@@ -52,18 +52,10 @@ describe.skipIf(golden.field === undefined)('field.onnx through onnxruntime-web 
 
 describe('CPU engine behaviour', () => {
   it('is bit-identical across repeated runs and engines', async () => {
-    const run = async (): Promise<Float32Array> => {
-      const e = await CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'rk4', dt: 0.5 });
-      try {
-        await e.step(3);
-        return await e.readState();
-      } finally {
-        e.destroy();
-      }
-    };
+    const run = (): Promise<Float32Array> => stateAfter(() => CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'rk4', dt: 0.5 }), 3);
     const a = await run();
     const b = await run();
-    expect(Buffer.from(a.buffer).equals(Buffer.from(b.buffer))).toBe(true);
+    expect(sameBits(a, b)).toBe(true);
     expect(maxAbs(a)).toBeGreaterThan(0);
   });
 

@@ -3,7 +3,7 @@ import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { EngineDestroyedError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { stateToRgba } from '../../src/render-rgba.js';
-import { loadGolden, maxAbsDiff } from './helpers/fixtures.js';
+import { loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { getGpu, newDevice, releaseGpu, withValidation, type GpuHandle } from './helpers/gpu.js';
 
 // The WGSL engine on Dawn (software Vulkan) against the PyTorch golden fixtures and the
@@ -33,7 +33,7 @@ describe.skipIf(gpuHandle === null)('WebGPU engine (Dawn)', () => {
 
   it('seeds the fixture initial state bit for bit', async () => {
     const state = await withValidation(device, () => engine.readState());
-    expect(Buffer.from(state.buffer).equals(Buffer.from(golden.initial.buffer))).toBe(true);
+    expect(sameBits(state, golden.initial)).toBe(true);
   });
 
   it.each(golden.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
@@ -133,18 +133,10 @@ describe.skipIf(gpuHandle === null)('WebGPU engine (Dawn)', () => {
   });
 
   it('is bit-identical across repeated runs', async () => {
-    const run = async (): Promise<Float32Array> => {
-      const e = await GpuEngine.create(golden.model, { ...size, device, solver: 'ssprk3', dt: 0.5 });
-      try {
-        await e.step(3);
-        return await e.readState();
-      } finally {
-        e.destroy();
-      }
-    };
+    const run = (): Promise<Float32Array> => stateAfter(() => GpuEngine.create(golden.model, { ...size, device, solver: 'ssprk3', dt: 0.5 }), 3);
     const a = await run();
     const b = await run();
-    expect(Buffer.from(a.buffer).equals(Buffer.from(b.buffer))).toBe(true);
+    expect(sameBits(a, b)).toBe(true);
   });
 
   it('leaves a device it did not create alive, and refuses use after destroy', async () => {

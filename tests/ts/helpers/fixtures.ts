@@ -2,6 +2,7 @@ import { readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { decodeFloat32 } from '../../../src/base64.js';
 import { parseModelText, type NcaModel } from '../../../src/model.js';
+import type { NcaEngine } from '../../../src/engine.js';
 import type { ScalarOrMap } from '../../../src/params.js';
 import type { SolverName } from '../../../src/tableaux.js';
 
@@ -106,4 +107,20 @@ export function maxAbs(a: Float32Array): number {
   let m = 0;
   for (const v of a) m = Math.max(m, Math.abs(v));
   return m;
+}
+
+/** Creates an engine, takes `steps` steps, reads the state and destroys the engine. */
+export async function stateAfter(create: () => Promise<NcaEngine>, steps: number): Promise<Float32Array> {
+  const e = await create();
+  try {
+    await e.step(steps);
+    return await e.readState();
+  } finally {
+    e.destroy();
+  }
+}
+
+/** Bitwise equality of two float arrays (NaN payloads and signed zeros included). */
+export function sameBits(a: Float32Array, b: Float32Array): boolean {
+  return Buffer.from(a.buffer, a.byteOffset, a.byteLength).equals(Buffer.from(b.buffer, b.byteOffset, b.byteLength));
 }
