@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from .study_tables import Axes  # noqa: E402
+from .study_tables import Axes, converged_scores  # noqa: E402
 
 
 def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
@@ -26,11 +26,10 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
                 ys = [points.get((t, tr, te, dt)) for dt in ax.dts]
                 panel.plot(ax.dts, [p.score if p else math.nan for p in ys], lw=0.7, alpha=0.5)
                 for dt, p in zip(ax.dts, ys):
-                    if p and p.diverged:
-                        panel.plot([dt], [panel.get_ylim()[1] if panel.lines else 1.0], "rx")
+                    if p and p.diverged:  # at the top edge: x in data units, y in axes units
+                        panel.plot([dt], [0.95], "rx", transform=panel.get_xaxis_transform())
             for dt in ax.dts:
-                s = [points[(t, tr, te, dt)].score for t in ax.textures if (t, tr, te, dt) in points]
-                s = [v for v in s if not math.isnan(v)]
+                s = converged_scores(points, ax, tr, te, dt)
                 mean.append(np.mean(s) if s else math.nan)
             panel.plot(ax.dts, mean, "k-o", lw=2, ms=3)
             panel.set_xscale("log")

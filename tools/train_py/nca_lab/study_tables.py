@@ -62,6 +62,15 @@ def axes(points: dict) -> Axes:
     )
 
 
+def points_at(points: dict, ax: Axes, tr: str, te: str, dt: float) -> list[Point]:
+    """The textures' points at one (train solver, test solver, dt), where evaluated."""
+    return [points[(t, tr, te, dt)] for t in ax.textures if (t, tr, te, dt) in points]
+
+
+def converged_scores(points: dict, ax: Axes, tr: str, te: str, dt: float) -> list[float]:
+    return [p.score for p in points_at(points, ax, tr, te, dt) if not math.isnan(p.score)]
+
+
 def convergence_table(points: dict, ax: Axes) -> list[dict]:
     """Table II: share of textures that do not diverge, per train-test pair and dt."""
     rows = []
@@ -69,7 +78,7 @@ def convergence_table(points: dict, ax: Axes) -> list[dict]:
         for te in ax.test:
             row = {"train": tr, "test": te}
             for dt in ax.dts:
-                ps = [points[(t, tr, te, dt)] for t in ax.textures if (t, tr, te, dt) in points]
+                ps = points_at(points, ax, tr, te, dt)
                 row[f"dt={dt:g}"] = sum(not p.diverged for p in ps) / len(ps) if ps else math.nan
                 row[f"runs_ok dt={dt:g}"] = f"{sum(p.runs - p.diverged_runs for p in ps)}/{sum(p.runs for p in ps)}"
             rows.append(row)
@@ -83,8 +92,7 @@ def loss_table(points: dict, ax: Axes) -> list[dict]:
         for te in ax.test:
             row = {"train": tr, "test": te}
             for dt in ax.dts:
-                s = [points[(t, tr, te, dt)].score for t in ax.textures if (t, tr, te, dt) in points]
-                s = [v for v in s if not math.isnan(v)]
+                s = converged_scores(points, ax, tr, te, dt)
                 row[f"dt={dt:g}"] = float(np.mean(s)) if s else math.nan
                 row[f"std dt={dt:g}"] = float(np.std(s)) if s else math.nan
                 row[f"n dt={dt:g}"] = len(s)
