@@ -3,6 +3,7 @@ import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
 import { loadGolden, maxAbs, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
+import { referenceRun } from './helpers/reference.js';
 
 // The CPU engine (onnxruntime-web wasm + TypeScript stages) against the PyTorch golden
 // fixtures. Tolerance: max abs error <= 1e-4 (tests/fixtures/README.md).
@@ -57,6 +58,15 @@ describe('CPU engine behaviour', () => {
     const b = await run();
     expect(sameBits(a, b)).toBe(true);
     expect(maxAbs(a)).toBeGreaterThan(0);
+  });
+
+  it('takes a per-pixel dt map (local time steps) like the plain-loop reference', async () => {
+    const cells = golden.width * golden.height;
+    const dt = Float32Array.from({ length: cells }, (_, i) => 0.2 + (i % 9) * 0.1);
+    const dy = Float32Array.from({ length: cells }, (_, i) => 0.75 + (i % 4) * 0.25);
+    const got = await stateAfter(() => CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'heun', dt, dx: 1.5, dy }), 3);
+    const want = referenceRun(golden.model, golden.seed, golden.height, golden.width, 'heun', dt, new Float32Array(cells).fill(1 / 1.5), dy.map((v) => 1 / v), 3);
+    expect(maxAbsDiff(got, want)).toBeLessThanOrEqual(TOLERANCE);
   });
 
   it('reset restores the seeded state and clears the step count', async () => {
