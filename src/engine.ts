@@ -16,7 +16,7 @@ export interface EngineOptions {
   readonly dx?: ScalarOrMap;
   /** Grid spacing in y, a scalar or an H x W map; default 1. */
   readonly dy?: ScalarOrMap;
-  /** A state value with |s| above this counts as diverged; default 1000. */
+  /** A state value with |s| above this counts as diverged; default 10, the Python study's bound. */
   readonly divergenceBound?: number;
 }
 
@@ -69,4 +69,7 @@ export interface NcaEngine {
   destroy(): void;
 }
 
-export const DEFAULT_DIVERGENCE_BOUND = 1000;
+// Trained models keep every value in [-1, 1] (the overflow loss term); 10 is the bound the
+// Python evaluation uses (nca-eval --divergence-bound), so the browser calls divergence
+// what the study called divergence.
+export const DEFAULT_DIVERGENCE_BOUND = 10;
