@@ -53,21 +53,22 @@ def test_malformed_model_file(tmp_path):
         load_model_file(p)
 
 
-@pytest.mark.parametrize("spacing", ["unit", "scalar", "map"])
+@pytest.mark.parametrize("spacing", ["unit", "scalar", "map", "map_and_scalar"])
 def test_onnx_field_matches_pytorch(tmp_path, spacing):
     m = active_model()
     write_field_onnx(m, tmp_path / "f.onnx")
     sess = ort.InferenceSession(str(tmp_path / "f.onnx"))
     s = m.seed(11, 2, 20, 28)
-    if spacing == "map":
+    if spacing.startswith("map"):
         dx = torch.rand(1, 1, 20, 28) + 0.5
-        dy = torch.rand(1, 1, 20, 28) + 0.5
+        dy = torch.rand(1, 1, 20, 28) + 0.5 if spacing == "map" else torch.full((1, 1, 1, 1), 1.3)
     else:
         v = (1.0, 1.0) if spacing == "unit" else (0.7, 1.6)
         dx, dy = torch.full((1, 1, 1, 1), v[0]), torch.full((1, 1, 1, 1), v[1])
     out = sess.run(["ds"], {"state": s.numpy(), "inv_dx": (1 / dx).numpy(), "inv_dy": (1 / dy).numpy()})[0]
     with torch.no_grad():
-        ref = m.field(s, dx if spacing == "map" else float(dx), dy if spacing == "map" else float(dy))
+        maps = spacing.startswith("map")
+        ref = m.field(s, dx if maps else float(dx), dy.expand(1, 1, 20, 28) if maps else float(dy))
     assert np.abs(out - ref.numpy()).max() < 1e-5
 
 
