@@ -61,7 +61,7 @@ def load_any_model(path: str | Path, noise_level: float | None = None) -> tuple[
         cfg = TrainConfig.from_dict(raw["config"])
         model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
         model.load_state_dict(raw["model"])
-        return model, training_metadata(cfg, raw["losses"], raw["seconds"])
+        return model, training_metadata(cfg, raw["texture_losses"], raw["seconds"], raw.get("exact_resume", True))
     if isinstance(raw, torch.nn.Module):
         raw = raw.state_dict()
     if isinstance(raw, dict) and "state_dict" in raw and isinstance(raw["state_dict"], dict):

@@ -36,12 +36,13 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     # The seed paper: 20 textures, 128 px, 3000 iterations, 1000 time units, 10 runs. GPU-scale.
     "paper": Preset(tuple(PAPER_TEXTURES), ("euler", "heun", "rk4"), TrainConfig(), EvalConfig()),
-    # The whole pipeline on a 2-core CPU in about 15 minutes: 3 textures at 64 px.
+    # The whole pipeline on a 2-core CPU in about 10 minutes: 3 textures at 64 px, batch 2,
+    # 150 iterations, a 48-time-unit horizon. It shows the pipeline working, not the paper's result.
     "quick": Preset(
         ("bubbly_0101", "chequered_0050", "dotted_0201"),
         ("euler", "heun", "rk4"),
-        TrainConfig(iterations=120, image_size=64, seed_size=64, pool_size=64, rollout_min=8, rollout_max=16, lr_milestones=(80, 100), checkpoint_every=40),
-        EvalConfig(horizon=64.0, window=16.0, loss_every=4.0, runs=3, size=64, dts=(1.0, 0.5, 0.1)),
+        TrainConfig(iterations=150, image_size=64, seed_size=64, pool_size=64, batch_size=2, rollout_min=8, rollout_max=16, lr_milestones=(100, 130), checkpoint_every=50),
+        EvalConfig(horizon=48.0, window=16.0, loss_every=4.0, runs=3, size=64, dts=(1.0, 0.5, 0.1)),
     ),
     # What the test suite runs: every stage, tiny.
     "smoke": Preset(

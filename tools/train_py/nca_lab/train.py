@@ -1,8 +1,11 @@
 """Training (../shared/DESIGN.md section 2): a pool of states, random rollouts with the chosen
 solver, the VGG texture loss plus overflow, Adam with per-parameter gradient normalisation.
 
-Checkpoints carry the config, the model, the optimiser, the scheduler, the pool, the loss
-history and every RNG state, so ``--resume`` continues bit for bit where training stopped.
+Checkpoints carry the config, the model, the optimiser, the scheduler, the loss history and
+every RNG state (checkpoint.pt, small enough to commit), and the pool of states beside it
+(pool.pt, 200 MB at paper scale). With both, ``--resume`` continues bit for bit where training
+stopped; with checkpoint.pt alone (say, on another machine) it continues from a freshly seeded
+pool, warns, and records ``exact_resume: false`` in the model's metadata.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import json
 import random
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -84,6 +88,16 @@ def checkpoint_path(out_dir: Path) -> Path:
     return out_dir / "checkpoint.pt"
 
 
+def pool_path(out_dir: Path) -> Path:
+    return out_dir / "pool.pt"
+
+
+def _atomic_save(obj: dict, path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(obj, tmp)
+    tmp.replace(path)  # an interrupted save keeps the previous file
+
+
 def _rng_state() -> dict:
     return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
 
@@ -101,13 +115,17 @@ def _normalise_gradients(model: NoiseNCA) -> None:
             p.grad /= p.grad.norm() + 1e-8
 
 
-def training_step(model: NoiseNCA, loss_fn: TextureLoss, x: torch.Tensor, tableau, dt: float, steps: int, overflow_weight: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll out, score, backpropagate and normalise the gradients; returns (final states, loss)."""
+def training_step(model: NoiseNCA, loss_fn: TextureLoss, x: torch.Tensor, tableau, dt: float, steps: int, overflow_weight: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Roll out, score, backpropagate and normalise the gradients.
+
+    Returns (final states, total loss, texture loss); the total adds the overflow term.
+    """
     x = model.rollout(x, tableau, dt, steps)
-    loss = loss_fn(to_rgb(x)).mean() + overflow_weight * overflow_loss(x)
+    texture = loss_fn(to_rgb(x)).mean()
+    loss = texture + overflow_weight * overflow_loss(x)
     loss.backward()
     _normalise_gradients(model)
-    return x, loss
+    return x, loss, texture.detach()
 
 
 def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
@@ -127,8 +145,10 @@ def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, list(cfg.lr_milestones), cfg.lr_gamma)
     pool = model.seed(cfg.seed * 1_000_003, cfg.pool_size, cfg.seed_size, cfg.seed_size)
     fresh_seed = cfg.seed * 1_000_003 + cfg.pool_size  # fresh seeds continue the counter
-    losses: list[float] = []
+    losses: list[float] = []  # total loss per iteration
+    texture_losses: list[float] = []  # its texture part (without the overflow term)
     start_it, seconds = 0, 0.0
+    exact_resume = True
 
     ckpt = checkpoint_path(out_dir)
     if resume:
@@ -136,33 +156,45 @@ def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
         state = torch.load(ckpt, weights_only=False)
         saved = TrainConfig.from_dict(state["config"])
-        if asdict(saved) | {"iterations": 0, "progress": True} != asdict(cfg) | {"iterations": 0, "progress": True}:
+        free = {"iterations": 0, "progress": True, "export": True}  # what a resumed run may change
+        if asdict(saved) | free != asdict(cfg) | free:
             raise ValueError(f"--resume: {ckpt} was written with a different configuration; only --iterations may change")
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
-        pool, fresh_seed, losses = state["pool"], state["fresh_seed"], state["losses"]
+        fresh_seed, losses, texture_losses = state["fresh_seed"], state["losses"], state["texture_losses"]
         start_it, seconds = state["iteration"], state["seconds"]
+        exact_resume = state.get("exact_resume", True)  # stays false once a resume was inexact
         _set_rng_state(state["rng"])
+        saved_pool = torch.load(pool_path(out_dir), weights_only=True) if pool_path(out_dir).exists() else None
+        if saved_pool is not None and saved_pool["iteration"] == start_it:
+            pool = saved_pool["pool"]
+        else:
+            warnings.warn(f"--resume: {pool_path(out_dir)} is missing or from another iteration; continuing from a fresh pool (not bit-exact)")
+            pool = model.seed(fresh_seed % 2**32, cfg.pool_size, cfg.seed_size, cfg.seed_size)
+            fresh_seed += cfg.pool_size
+            exact_resume = False
 
     def save_checkpoint(iteration: int) -> None:
-        tmp = ckpt.with_suffix(".tmp")
-        torch.save(
+        # The pool first: a crash between the two saves leaves a pool tagged with a newer
+        # iteration than the checkpoint, which resume detects.
+        _atomic_save({"iteration": iteration, "pool": pool}, pool_path(out_dir))
+        _atomic_save(
             {
                 "config": asdict(cfg),
                 "iteration": iteration,
                 "model": model.state_dict(),
                 "optimizer": opt.state_dict(),
                 "scheduler": sched.state_dict(),
-                "pool": pool,
                 "fresh_seed": fresh_seed,
+                "exact_resume": exact_resume,
                 "losses": losses,
+                "texture_losses": texture_losses,
                 "seconds": seconds,
                 "rng": _rng_state(),
             },
-            tmp,
+            ckpt,
         )
-        tmp.replace(ckpt)  # atomic: an interrupted save keeps the previous checkpoint
 
     bar = tqdm(range(start_it, cfg.iterations), initial=start_it, total=cfg.iterations, disable=not cfg.progress, desc=f"{Path(cfg.image).stem} {cfg.solver}")
     for it in bar:
@@ -175,45 +207,46 @@ def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
         duration = cfg.rollout_min + (cfg.rollout_max - cfg.rollout_min) * torch.rand(()).item()
         steps = max(1, round(duration / cfg.dt))
         opt.zero_grad(set_to_none=True)
-        x, loss = training_step(model, loss_fn, x, tableau, cfg.dt, steps, cfg.overflow_weight)
+        x, loss, texture = training_step(model, loss_fn, x, tableau, cfg.dt, steps, cfg.overflow_weight)
+        if not torch.isfinite(loss):  # before the update, so the weights and checkpoint stay good
+            raise FloatingPointError(f"training diverged at iteration {it}: loss {loss.item()}; the last good checkpoint is {ckpt}")
         opt.step()
         sched.step()
         pool[idx] = x.detach()
         losses.append(loss.item())
+        texture_losses.append(texture.item())
         seconds += time.perf_counter() - t0
-        bar.set_postfix(loss=f"{losses[-1]:.3f}", lr=f"{sched.get_last_lr()[0]:.1e}")
-        if not np.isfinite(losses[-1]):
-            save_checkpoint(it)
-            raise FloatingPointError(f"training diverged at iteration {it}: loss {losses[-1]}; last good checkpoint in {ckpt}")
+        bar.set_postfix(loss=f"{losses[-1]:.3f}", texture=f"{texture_losses[-1]:.3f}", lr=f"{sched.get_last_lr()[0]:.1e}")
         if (it + 1) % cfg.checkpoint_every == 0 or it + 1 == cfg.iterations:
             save_checkpoint(it + 1)
     bar.close()
 
-    plot_loss_curve(losses, out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
-    (out_dir / "train_summary.json").write_text(
-        json.dumps({"iterations": cfg.iterations, "final_loss": final_loss(losses), "seconds": seconds, "seconds_per_iteration": seconds / max(len(losses), 1)}, indent=2)
-    )
+    plot_loss_curve(losses, texture_losses, out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
+    meta = training_metadata(cfg, texture_losses, seconds, exact_resume)
+    (out_dir / "train_summary.json").write_text(json.dumps({**meta, "seconds_per_iteration": seconds / max(len(losses), 1)}, indent=2))
     result = TrainResult(model, losses, seconds, out_dir)
     if cfg.export:
         from .model_format import export_model_folder
 
-        export_model_folder(model, out_dir / "export", training_metadata(cfg, losses, seconds), target)
+        export_model_folder(model, out_dir / "export", meta, target)
     return result
 
 
 def final_loss(losses: list[float], window: int = 50) -> float | None:
-    """Mean of the last `window` iteration losses (a single iteration's loss is noisy)."""
+    """Mean of the last `window` iterations' texture losses (one iteration's loss is noisy, and
+    the overflow term's spikes say little about the texture)."""
     return float(np.mean(losses[-window:])) if losses else None
 
 
-def training_metadata(cfg: TrainConfig, losses: list[float], seconds: float) -> dict:
+def training_metadata(cfg: TrainConfig, texture_losses: list[float], seconds: float, exact_resume: bool = True) -> dict:
     return {
+        "exact_resume": exact_resume,
         "source": "nca-train",
         "texture": Path(cfg.image).name,
         "solver": cfg.solver,
         "dt": cfg.dt,
-        "iterations": len(losses),
-        "final_loss": final_loss(losses),
+        "iterations": len(texture_losses),
+        "final_loss": final_loss(texture_losses),
         "image_size": cfg.image_size,
         "seed": cfg.seed,
         "seconds": round(seconds, 2),
@@ -221,23 +254,24 @@ def training_metadata(cfg: TrainConfig, losses: list[float], seconds: float) -> 
     }
 
 
-def plot_loss_curve(losses: list[float], path: Path, title: str) -> None:
+def plot_loss_curve(losses: list[float], texture_losses: list[float], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot(losses, lw=0.6, alpha=0.5, label="iteration")
-    if len(losses) >= 20:
-        k = max(len(losses) // 50, 5)
-        smooth = np.convolve(losses, np.ones(k) / k, mode="valid")
-        ax.plot(np.arange(k - 1, len(losses)), smooth, lw=1.5, label=f"mean of {k}")
+    ax.plot(losses, lw=0.6, alpha=0.4, label="total (texture + overflow)")
+    ax.plot(texture_losses, lw=0.8, alpha=0.7, label="texture")
+    if len(texture_losses) >= 20:
+        k = max(len(texture_losses) // 50, 5)
+        smooth = np.convolve(texture_losses, np.ones(k) / k, mode="valid")
+        ax.plot(np.arange(k - 1, len(texture_losses)), smooth, lw=1.5, label=f"texture, mean of {k}")
     ax.set_yscale("log")
     ax.set_xlabel("iteration")
     ax.set_ylabel("loss")
     ax.set_title(title)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
