@@ -71,33 +71,38 @@ def converged_scores(points: dict, ax: Axes, tr: str, te: str, dt: float) -> lis
     return [p.score for p in points_at(points, ax, tr, te, dt) if not math.isnan(p.score)]
 
 
-def convergence_table(points: dict, ax: Axes) -> list[dict]:
-    """Table II: share of textures that do not diverge, per train-test pair and dt."""
+def _pair_table(points: dict, ax: Axes, cells) -> list[dict]:
+    """One row per (train, test) pair; cells(points_at_dt) gives that row's columns for one dt."""
     rows = []
     for tr in ax.train:
         for te in ax.test:
             row = {"train": tr, "test": te}
             for dt in ax.dts:
-                ps = points_at(points, ax, tr, te, dt)
-                row[f"dt={dt:g}"] = sum(not p.diverged for p in ps) / len(ps) if ps else math.nan
-                row[f"runs_ok dt={dt:g}"] = f"{sum(p.runs - p.diverged_runs for p in ps)}/{sum(p.runs for p in ps)}"
+                row.update({f"{name}dt={dt:g}": v for name, v in cells(points_at(points, ax, tr, te, dt)).items()})
             rows.append(row)
     return rows
+
+
+def convergence_table(points: dict, ax: Axes) -> list[dict]:
+    """Table II: share of textures that do not diverge, per train-test pair and dt."""
+
+    def cells(ps: list[Point]) -> dict:
+        return {
+            "": sum(not p.diverged for p in ps) / len(ps) if ps else math.nan,
+            "runs_ok ": f"{sum(p.runs - p.diverged_runs for p in ps)}/{sum(p.runs for p in ps)}",
+        }
+
+    return _pair_table(points, ax, cells)
 
 
 def loss_table(points: dict, ax: Axes) -> list[dict]:
     """Table III-style: mean (and std) over converged textures of the texture scores."""
-    rows = []
-    for tr in ax.train:
-        for te in ax.test:
-            row = {"train": tr, "test": te}
-            for dt in ax.dts:
-                s = converged_scores(points, ax, tr, te, dt)
-                row[f"dt={dt:g}"] = float(np.mean(s)) if s else math.nan
-                row[f"std dt={dt:g}"] = float(np.std(s)) if s else math.nan
-                row[f"n dt={dt:g}"] = len(s)
-            rows.append(row)
-    return rows
+
+    def cells(ps: list[Point]) -> dict:
+        s = [p.score for p in ps if not math.isnan(p.score)]
+        return {"": float(np.mean(s)) if s else math.nan, "std ": float(np.std(s)) if s else math.nan, "n ": len(s)}
+
+    return _pair_table(points, ax, cells)
 
 
 def wilcoxon_pair(a: list[float], b: list[float]) -> dict:
