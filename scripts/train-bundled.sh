@@ -10,7 +10,7 @@ bin=tools/train_py/.venv/bin
 iterations=${ITERATIONS:-1000}
 # The protocol's MultiStepLR milestones (1000, 2000 of 3000) scaled to the run's length.
 milestones="$((iterations / 3)) $((2 * iterations / 3))"
-models=${MODELS:-"bubbly_0101:rk4 bubbly_0101:euler honeycombed_0061:rk4 banded_0037:rk4"}
+models=${MODELS:-"bubbly_0101:euler bubbly_0101:rk4 honeycombed_0061:rk4 banded_0037:rk4"}
 for spec in $models; do
   texture=${spec%%:*}
   solver=${spec##*:}
