@@ -11,7 +11,7 @@ fi
 scripts/setup-python.sh
 echo "== Python tests (tools/train_py)"
 tools/train_py/.venv/bin/python -m pytest tools/train_py/tests -q -p no:cacheprovider
-if [ -x scripts/test-ts.sh ]; then
-  echo "== TypeScript, GPU and browser tests"
-  scripts/test-ts.sh
-fi
+echo "== TypeScript and GPU tests (vitest)"
+scripts/test-ts.sh
+echo "== Browser tests (Playwright, headless chromium)"
+scripts/test-e2e.sh

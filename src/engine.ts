@@ -61,6 +61,8 @@ export interface NcaEngine {
   reset(seed?: number): Promise<void>;
   /** The state as C x H x W float32 (channel-major, rows top to bottom). */
   readState(): Promise<Float32Array>;
+  /** Replaces the state with a C x H x W float32 array (e.g. cells erased back to noise); keeps the step count. */
+  writeState(state: Float32Array): Promise<void>;
   setSolver(solver: SolverName): void;
   setDt(dt: ScalarOrMap): void;
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;

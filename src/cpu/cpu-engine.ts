@@ -98,6 +98,16 @@ export class CpuEngine extends EngineCore implements NcaEngine {
     return this.enqueue(() => Promise.resolve(this.state.slice()));
   }
 
+  writeState(state: Float32Array): Promise<void> {
+    this.usable('writeState');
+    if (state.length !== this.state.length) throw new EngineConfigError('state', `must hold ${this.state.length} values (C x H x W), got ${state.length}`);
+    const copy = state.slice();
+    return this.enqueue(() => {
+      this.state.set(copy);
+      return Promise.resolve();
+    });
+  }
+
   /** Draws the state into a 2D canvas (scaled without smoothing when sizes differ). */
   render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView = { kind: 'rgb' }): void {
     this.usable('render');

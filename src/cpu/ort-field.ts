@@ -8,6 +8,16 @@ type OrtModule = typeof Ort;
 
 let ortModule: Promise<OrtModule> | undefined;
 
+// onnxruntime-web's wasm backend runs one inference at a time per page ("Session already
+// started" otherwise), so runs of every session (two engines side by side, several
+// widgets) are queued here.
+let runQueue: Promise<unknown> = Promise.resolve();
+function serialized<T>(fn: () => Promise<T>): Promise<T> {
+  const run = runQueue.then(fn, fn);
+  runQueue = run.catch(() => undefined);
+  return run;
+}
+
 /** Loads onnxruntime-web once; it finds its .wasm next to its own module, offline. */
 export function loadOrt(): Promise<OrtModule> {
   ortModule ??= import('onnxruntime-web').then((ort) => {
@@ -48,7 +58,7 @@ export class OrtField {
   /** out = f(input); both C x H x W. */
   async evaluate(input: Float32Array, out: Float32Array): Promise<void> {
     const state = new this.ort.Tensor('float32', input, [...this.shape]);
-    const result = await this.session.run({ state, inv_dx: this.invDx, inv_dy: this.invDy });
+    const result = await serialized(() => this.session.run({ state, inv_dx: this.invDx, inv_dy: this.invDy }));
     const ds = result['ds'];
     if (ds === undefined) throw new ModelFormatError('files.onnx', 'field.onnx has no output named "ds"');
     out.set(ds.data as Float32Array);

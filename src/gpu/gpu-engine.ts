@@ -8,7 +8,7 @@ import { runSteps, type StepBackend } from '../solver.js';
 import { TABLEAUX, type SolverName } from '../tableaux.js';
 import { acquireDevice } from './device.js';
 import { encodeParams, entries, MAX_COMBINE_TERMS } from './layout.js';
-import { interleave2, packW1, packW2t, unpackState } from './pack.js';
+import { interleave2, packState, packW1, packW2t, unpackState } from './pack.js';
 import { DEFAULT_TUNABLES, getPipelines, type KernelPipelines, type Tunables } from './pipelines.js';
 import { channelQuads } from './shader-source.js';
 import { GpuResources } from './resources.js';
@@ -219,6 +219,17 @@ export class GpuEngine extends EngineCore implements NcaEngine {
       } finally {
         staging.destroy();
       }
+    });
+  }
+
+  writeState(state: Float32Array): Promise<void> {
+    this.usable('writeState');
+    const plane = this.width * this.height;
+    if (state.length !== this.channels * plane) throw new EngineConfigError('state', `must hold ${this.channels * plane} values (C x H x W), got ${state.length}`);
+    const packed = packState(state, this.channels, plane);
+    return this.enqueue(() => {
+      this.device.queue.writeBuffer(this.currentState(), 0, packed);
+      return this.device.queue.onSubmittedWorkDone();
     });
   }
 

@@ -1,0 +1,58 @@
+import { defineConfig } from '@playwright/test';
+
+// End-to-end and visual-regression tests of the demo page and the <noise-nca> widget in
+// Debian's headless Chromium (../shared/DESIGN.md section 5). Run through
+// scripts/test-e2e.sh, which builds the widget and picks two free ports: E2E_PORT for the
+// demo on vite's dev server, E2E_STATIC_PORT for a plain static file server (Python's
+// http.server) that serves the widget pages as any host page would be served.
+const port = Number(process.env['E2E_PORT'] ?? 4173);
+const staticPort = Number(process.env['E2E_STATIC_PORT'] ?? 4174);
+const baseURL = `http://127.0.0.1:${port}`;
+
+const COMMON = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+// A 'webgpu' canvas renders and screenshots on SwiftShader only with Vulkan on. Playwright
+// passes its own --enable-features list; a second flag would replace it, so its features
+// are repeated here.
+const WEBGPU = ['--enable-unsafe-webgpu', '--enable-features=CDPScreenshotNewSurface,SkipListAccountsWithoutGaiaCookies,Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'];
+const executablePath = process.env['CHROMIUM'] ?? '/usr/bin/chromium';
+
+export default defineConfig({
+  testDir: 'tests/e2e',
+  // One worker: the machine has 2 cores and the engines use them.
+  workers: 1,
+  fullyParallel: false,
+  timeout: 90_000,
+  expect: {
+    timeout: 30_000,
+    // Both engines are deterministic, so baselines should match bit for bit; the tolerance
+    // only absorbs a different Chromium's image scaling.
+    toHaveScreenshot: { maxDiffPixelRatio: 0.01, threshold: 0.1, animations: 'disabled', caret: 'hide' },
+  },
+  snapshotPathTemplate: '{testDir}/__screenshots__/{arg}{ext}',
+  reporter: [['list']],
+  outputDir: 'tests/e2e/.results',
+  use: { baseURL, viewport: { width: 1280, height: 900 }, deviceScaleFactor: 1, acceptDownloads: true },
+  projects: [
+    { name: 'webgpu', testIgnore: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath, args: [...COMMON, ...WEBGPU] } } },
+    // Launched without --enable-unsafe-webgpu: the CPU fallback.
+    { name: 'no-webgpu', testMatch: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath, args: COMMON } } },
+  ],
+  webServer: [
+    {
+      command: `npx vite --host 127.0.0.1 --port ${port} --strictPort`,
+      url: `${baseURL}/`,
+      reuseExistingServer: false,
+      timeout: 120_000,
+      stdout: 'ignore',
+      stderr: 'pipe',
+    },
+    {
+      command: `python3 -m http.server ${staticPort} --bind 127.0.0.1`,
+      url: `http://127.0.0.1:${staticPort}/examples/two-widgets.html`,
+      reuseExistingServer: false,
+      timeout: 30_000,
+      stdout: 'ignore',
+      stderr: 'ignore',
+    },
+  ],
+});

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# End-to-end and visual-regression tests (Playwright, Debian's headless chromium): builds the
+# <noise-nca> widget, serves the repository with vite and with a static server on free localhost ports and runs
+# tests/e2e. Extra arguments go to `playwright test`, e.g. --update-snapshots to rewrite
+# the baselines in tests/e2e/__screenshots__, or -g 'widget' to pick tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup-node.sh
+if [[ ! -x ${CHROMIUM:-/usr/bin/chromium} ]]; then
+  if [[ $(id -u) == 0 ]] && command -v apt-get > /dev/null; then
+    echo "test-e2e: apt-get install chromium"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq > /dev/null
+    apt-get install -y -qq --no-install-recommends chromium > /dev/null
+  else
+    echo "test-e2e: ${CHROMIUM:-/usr/bin/chromium} is missing (apt-get install chromium)" >&2
+    exit 2
+  fi
+fi
+echo "== widget build (dist/widget)"
+npx vite build -c vite.widget.config.ts --logLevel warn
+free_port() { node -e "const s=require('net').createServer().listen(0,'127.0.0.1',()=>{console.log(s.address().port);s.close()})"; }
+E2E_PORT=${E2E_PORT:-$(free_port)}
+E2E_STATIC_PORT=${E2E_STATIC_PORT:-$(free_port)}
+export E2E_PORT E2E_STATIC_PORT
+echo "== Playwright e2e (demo on vite port $E2E_PORT, widget pages on a static server port $E2E_STATIC_PORT)"
+npx playwright test "$@"

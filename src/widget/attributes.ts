@@ -1,0 +1,70 @@
+import { isSolverName, SOLVER_NAMES, type SolverName } from '../tableaux.js';
+import { isBackendPreference, type BackendPreference } from './backend.js';
+
+// Validation of the <noise-nca> attributes: every problem is one message naming the
+// attribute, its value and what is allowed.
+
+export interface WidgetConfig {
+  readonly src: string;
+  /** undefined: the model's training solver. */
+  readonly solver: SolverName | undefined;
+  readonly dt: number | undefined;
+  readonly seed: number;
+  readonly size: number;
+  readonly backend: BackendPreference;
+  readonly stepsPerFrame: number;
+  /** Stop after this many steps (deterministic stills); undefined: run forever. */
+  readonly maxSteps: number | undefined;
+  readonly paused: boolean;
+}
+
+export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused'] as const;
+
+export const SIZE_RANGE = [8, 512] as const;
+export const DT_RANGE = [0.001, 2] as const;
+
+type Get = (name: string) => string | null;
+
+export type Parsed = { readonly ok: true; readonly config: WidgetConfig } | { readonly ok: false; readonly errors: readonly string[] };
+
+function int(get: Get, name: string, fallback: number, min: number, max: number, errors: string[]): number {
+  const raw = get(name);
+  if (raw === null) return fallback;
+  const v = Number(raw.trim());
+  if (raw.trim() === '' || !Number.isInteger(v) || v < min || v > max) {
+    errors.push(`${name}="${raw}" must be an integer in [${min}, ${max}]`);
+    return fallback;
+  }
+  return v;
+}
+
+export function parseAttributes(get: Get): Parsed {
+  const errors: string[] = [];
+  const src = get('src')?.trim() ?? '';
+  if (src === '') errors.push('src is required: the URL of a model.json (docs/model-format.md)');
+  const solverRaw = get('solver');
+  let solver: SolverName | undefined;
+  if (solverRaw !== null) {
+    if (isSolverName(solverRaw)) solver = solverRaw;
+    else errors.push(`solver="${solverRaw}" is not a solver; expected one of ${SOLVER_NAMES.join(', ')}`);
+  }
+  const dtRaw = get('dt');
+  let dt: number | undefined;
+  if (dtRaw !== null) {
+    const v = Number(dtRaw.trim());
+    if (dtRaw.trim() === '' || !Number.isFinite(v) || v < DT_RANGE[0] || v > DT_RANGE[1]) errors.push(`dt="${dtRaw}" must be a number in [${DT_RANGE[0]}, ${DT_RANGE[1]}]`);
+    else dt = v;
+  }
+  const seed = int(get, 'seed', 0, 0, 0xffffffff, errors);
+  const size = int(get, 'size', 128, SIZE_RANGE[0], SIZE_RANGE[1], errors);
+  const stepsPerFrame = int(get, 'steps-per-frame', 1, 1, 64, errors);
+  const maxRaw = get('max-steps');
+  const maxSteps = maxRaw === null ? undefined : int(get, 'max-steps', 0, 0, 1_000_000, errors);
+  const backendRaw = get('backend') ?? 'auto';
+  let backend: BackendPreference = 'auto';
+  if (isBackendPreference(backendRaw)) backend = backendRaw;
+  else errors.push(`backend="${backendRaw}" must be one of auto, webgpu, cpu`);
+  const paused = get('paused') !== null;
+  if (errors.length > 0) return { ok: false, errors };
+  return { ok: true, config: { src, solver, dt, seed, size, backend, stepsPerFrame, maxSteps, paused } };
+}

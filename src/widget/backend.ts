@@ -1,0 +1,126 @@
+import { CpuEngine } from '../cpu/cpu-engine.js';
+import type { EngineOptions } from '../engine.js';
+import { OnnxMissingError } from '../errors.js';
+import type { AnyEngine } from '../factory.js';
+import { adapterName } from '../gpu/device.js';
+import { GpuEngine } from '../gpu/gpu-engine.js';
+import type { LoadedModel } from '../load.js';
+
+// Which engine a page runs, and the one GPUDevice every engine of the page shares
+// (the demo's two comparison engines, every <noise-nca> element).
+//
+// 'auto' takes WebGPU on a hardware adapter. On a software fallback adapter
+// (isFallbackAdapter, e.g. SwiftShader in headless Chromium) the CPU engine
+// (onnxruntime-web wasm) is about 10x faster, so 'auto' takes the CPU there and says why;
+// 'webgpu' forces the GPU engine anyway. onnxruntime-web is imported only when a CPU
+// engine is created (src/cpu/ort-field.ts imports it dynamically).
+
+export type BackendPreference = 'auto' | 'webgpu' | 'cpu';
+export const BACKEND_PREFERENCES: readonly BackendPreference[] = ['auto', 'webgpu', 'cpu'];
+
+export function isBackendPreference(v: unknown): v is BackendPreference {
+  return typeof v === 'string' && (BACKEND_PREFERENCES as readonly string[]).includes(v);
+}
+
+export interface BackendChoice {
+  readonly backend: 'webgpu' | 'cpu';
+  /** One line for the page: which engine runs and why. */
+  readonly reason: string;
+}
+
+interface SharedGpu {
+  readonly device: GPUDevice;
+  readonly adapterName: string;
+  readonly fallback: boolean;
+}
+
+type GpuProbe = { readonly ok: true; readonly gpu: SharedGpu } | { readonly ok: false; readonly why: string };
+
+let probe: Promise<GpuProbe> | undefined;
+let users = 0;
+
+function probeGpu(): Promise<GpuProbe> {
+  probe ??= (async (): Promise<GpuProbe> => {
+    const gpu = (globalThis as { navigator?: { gpu?: GPU } }).navigator?.gpu;
+    if (!gpu) return { ok: false, why: 'this browser has no WebGPU (navigator.gpu is missing)' };
+    let adapter: GPUAdapter | null;
+    try {
+      adapter = await gpu.requestAdapter();
+    } catch (e) {
+      return { ok: false, why: `WebGPU requestAdapter failed: ${e instanceof Error ? e.message : String(e)}` };
+    }
+    if (!adapter) return { ok: false, why: 'WebGPU gave no adapter' };
+    const info = adapter.info as GPUAdapterInfo & { isFallbackAdapter?: boolean };
+    const legacy = (adapter as GPUAdapter & { isFallbackAdapter?: boolean }).isFallbackAdapter;
+    const fallback = info.isFallbackAdapter ?? legacy ?? false;
+    try {
+      const device = await adapter.requestDevice({
+        label: 'noise-nca shared device',
+        requiredLimits: {
+          maxStorageBufferBindingSize: adapter.limits.maxStorageBufferBindingSize,
+          maxBufferSize: adapter.limits.maxBufferSize,
+        },
+      });
+      // A lost device is forgotten, so the next engine probes again.
+      void device.lost.then(() => {
+        probe = undefined;
+      });
+      return { ok: true, gpu: { device, adapterName: adapterName(info), fallback } };
+    } catch (e) {
+      return { ok: false, why: `WebGPU requestDevice failed: ${e instanceof Error ? e.message : String(e)}` };
+    }
+  })();
+  return probe;
+}
+
+/** Decides the engine for a preference without creating one. */
+export async function chooseBackend(pref: BackendPreference): Promise<BackendChoice> {
+  if (pref === 'cpu') return { backend: 'cpu', reason: 'CPU engine (onnxruntime-web wasm), as selected' };
+  const p = await probeGpu();
+  if (!p.ok) return { backend: 'cpu', reason: `CPU engine (onnxruntime-web wasm): ${p.why}` };
+  if (pref === 'webgpu') return { backend: 'webgpu', reason: `WebGPU engine on ${p.gpu.adapterName}${p.gpu.fallback ? ' (software fallback adapter)' : ''}` };
+  if (p.gpu.fallback) {
+    return {
+      backend: 'cpu',
+      reason: `CPU engine (onnxruntime-web wasm): the WebGPU adapter (${p.gpu.adapterName}) is a software fallback, where the CPU engine is faster; choose WebGPU to use it anyway`,
+    };
+  }
+  return { backend: 'webgpu', reason: `WebGPU engine on ${p.gpu.adapterName}` };
+}
+
+/**
+ * Creates an engine of the chosen kind. GPU engines share the page's device; the device
+ * is never destroyed by an engine. With `backend: 'webgpu'` asked for but unavailable
+ * this throws rather than silently switching.
+ */
+export async function createSharedEngine(loaded: LoadedModel, backend: 'webgpu' | 'cpu', options: EngineOptions): Promise<AnyEngine> {
+  if (backend === 'cpu') {
+    if (!loaded.onnx) throw new OnnxMissingError(`model ${loaded.model.name} has no field.onnx, which the CPU engine needs`);
+    return CpuEngine.create(loaded.model, loaded.onnx, options);
+  }
+  const p = await probeGpu();
+  if (!p.ok) throw new Error(p.why);
+  return GpuEngine.create(loaded.model, { ...options, device: p.gpu.device });
+}
+
+/** Reference count of GPU users, so the shared device is released when the last goes. */
+export function retainDevice(): void {
+  users++;
+}
+
+export function releaseDevice(): void {
+  users = Math.max(0, users - 1);
+  if (users > 0 || !probe) return;
+  const pending = probe;
+  probe = undefined;
+  void pending.then((p) => {
+    if (p.ok) p.gpu.device.destroy();
+  });
+}
+
+/** For tests: the shared device, when one was created. */
+export async function sharedDevice(): Promise<GPUDevice | undefined> {
+  if (!probe) return undefined;
+  const p = await probe;
+  return p.ok ? p.gpu.device : undefined;
+}

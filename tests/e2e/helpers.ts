@@ -1,0 +1,115 @@
+import { expect, type Page } from '@playwright/test';
+
+// Shared pieces of the e2e specs: the test-only manifest (small 64 px models copied from a
+// quick study run, so baselines never change when the bundled models land), console
+// error capture and a "is this still noise?" measure.
+
+/** The plain static server of the widget pages (no dev-server transforms, as a host page would be served). */
+export const STATIC = `http://127.0.0.1:${process.env['E2E_STATIC_PORT'] ?? 4174}`;
+export const WIDGET_PAGE = `${STATIC}/tests/e2e/pages/widget.html`;
+
+export const MANIFEST = '/tests/e2e/fixtures/manifest.json';
+export const MODEL = 'bubbly_0101-rk4';
+export const MODEL_URL = '/tests/e2e/fixtures/models/bubbly_0101-rk4/model.json';
+
+export function demoUrl(params: Record<string, string | number>): string {
+  const p = new URLSearchParams({ manifest: MANIFEST, ...Object.fromEntries(Object.entries(params).map(([k, v]) => [k, String(v)])) });
+  return `/index.html?${p.toString()}`;
+}
+
+/** Collects console errors and uncaught page errors. */
+export function captureErrors(page: Page): string[] {
+  const errors: string[] = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') errors.push(m.text());
+  });
+  page.on('pageerror', (e) => errors.push(e.message));
+  return errors;
+}
+
+export async function openDemo(page: Page, params: Record<string, string | number>): Promise<void> {
+  await page.goto(demoUrl(params));
+  await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
+}
+
+/** Waits until the demo paused itself at its `stop` step. */
+export async function waitStopped(page: Page, steps: number): Promise<void> {
+  await expect(page.locator('body')).toHaveAttribute('data-steps', String(steps), { timeout: 60_000 });
+  await expect(page.locator('body')).toHaveAttribute('data-playing', '0');
+  await page.evaluate(() => (window as unknown as { ncaDemo: { idle(): Promise<void> } }).ncaDemo.idle());
+}
+
+export interface Pixels {
+  width: number;
+  height: number;
+  data: number[];
+}
+
+export function demoPixels(page: Page): Promise<Pixels> {
+  return page.evaluate(() => (window as unknown as { ncaDemo: { pixels(): Promise<Pixels> } }).ncaDemo.pixels());
+}
+
+/** Luminance of a region (x0..x0+w) of an RGBA image. */
+function luminance(p: Pixels, x0: number, w: number): number[] {
+  const out: number[] = [];
+  for (let y = 0; y < p.height; y++) {
+    for (let x = x0; x < x0 + w; x++) {
+      const i = (y * p.width + x) * 4;
+      out.push(0.299 * (p.data[i] ?? 0) + 0.587 * (p.data[i + 1] ?? 0) + 0.114 * (p.data[i + 2] ?? 0));
+    }
+  }
+  return out;
+}
+
+/**
+ * Mean lag-1 spatial autocorrelation of luminance (x and y neighbours, torus): about 0
+ * for the seed's per-cell noise, clearly positive once a texture with structure grew.
+ */
+export function autocorrelation(p: Pixels, x0 = 0, w = p.width): number {
+  const l = luminance(p, x0, w);
+  const h = p.height;
+  const mean = l.reduce((a, b) => a + b, 0) / l.length;
+  let v = 0;
+  let c = 0;
+  for (let y = 0; y < h; y++) {
+    for (let x = 0; x < w; x++) {
+      const a = (l[y * w + x] ?? 0) - mean;
+      const r = (l[y * w + ((x + 1) % w)] ?? 0) - mean;
+      const d = (l[((y + 1) % h) * w + x] ?? 0) - mean;
+      v += a * a;
+      c += 0.5 * (a * r + a * d);
+    }
+  }
+  return v === 0 ? 0 : c / v;
+}
+
+/** Mean absolute difference of two equally sized RGBA images (0..255). */
+export function meanAbsDiff(a: Pixels, b: Pixels): number {
+  let s = 0;
+  for (let i = 0; i < a.data.length; i++) s += Math.abs((a.data[i] ?? 0) - (b.data[i] ?? 0));
+  return s / a.data.length;
+}
+
+export interface DemoHook {
+  state(): Record<string, unknown>;
+  steps(): number[];
+  backend(): string | undefined;
+  diverged(): boolean[];
+  idle(): Promise<void>;
+  erase(x: number, y: number): Promise<void>;
+  run(n: number): Promise<void>;
+  readState(i?: number): Promise<number[]>;
+}
+
+/** Sets a range input's value and fires 'input', as a drag would. */
+export async function setRange(page: Page, selector: string, value: number): Promise<void> {
+  await page.locator(selector).evaluate((el, v) => {
+    (el as HTMLInputElement).value = String(v);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  }, value);
+}
+
+/** Runs fn(window.ncaDemo, arg) in the page; fn must use only its parameters. */
+export function hook<T, A = null>(page: Page, fn: (h: DemoHook, arg: A) => T | Promise<T>, arg?: A): Promise<T> {
+  return page.evaluate(`(async () => { const h = window.ncaDemo; return (${fn.toString()})(h, ${JSON.stringify(arg ?? null)}); })()`) as Promise<T>;
+}

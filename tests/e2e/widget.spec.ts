@@ -1,0 +1,179 @@
+import { readFileSync } from 'node:fs';
+import { expect, test, type Page } from '@playwright/test';
+import { captureErrors, MODEL_URL, STATIC, WIDGET_PAGE } from './helpers.js';
+
+// The <noise-nca> custom element, from the built module (dist/widget/noise-nca.js).
+
+interface WidgetInfo {
+  state: string;
+  steps: number;
+  backend: string | undefined;
+  error: string | undefined;
+}
+
+const info = (page: Page, selector: string): Promise<WidgetInfo> =>
+  page.locator(selector).evaluate((el) => {
+    const w = el as HTMLElement & { state: string; steps: number; engine?: { backend: string }; error?: string };
+    return { state: w.state, steps: w.steps, backend: w.engine?.backend, error: w.error };
+  });
+
+/** Adds <noise-nca> elements with these attributes to the test page. */
+async function addWidgets(page: Page, attrs: Record<string, string>[]): Promise<void> {
+  await page.goto(WIDGET_PAGE);
+  await page.waitForFunction(() => customElements.get('noise-nca') !== undefined);
+  await page.evaluate((list) => {
+    for (const [i, a] of list.entries()) {
+      const el = document.createElement('noise-nca');
+      el.id = `w${i}`;
+      for (const [k, v] of Object.entries(a)) el.setAttribute(k, v);
+      document.body.append(el);
+    }
+  }, attrs);
+}
+
+test('the example page: two widgets from one script tag grow their textures', async ({ page }) => {
+  const errors = captureErrors(page);
+  // The page, as a host would write it, has exactly one script tag.
+  const html = readFileSync('examples/two-widgets.html', 'utf8');
+  expect(html.match(/<script\b/g)?.length).toBe(1);
+  await page.goto(`${STATIC}/examples/two-widgets.html`);
+  for (const id of ['#left', '#right']) {
+    await expect(page.locator(id)).toHaveAttribute('state', 'running', { timeout: 60_000 });
+    await expect.poll(async () => (await info(page, id)).steps, { timeout: 60_000 }).toBeGreaterThan(5);
+  }
+  const left = await info(page, '#left');
+  expect(left.backend).toBe('cpu'); // auto on a software adapter
+  await expect(page.locator('#left')).toHaveAttribute('data-backend', 'cpu');
+  // A texture grows: the state's RGB channels become spatially correlated (noise: ~0).
+  const corr = (id: string): Promise<number> =>
+    page.locator(id).evaluate(async (el) => {
+      const e = (el as HTMLElement & { engine: { readState(): Promise<Float32Array>; width: number; height: number } }).engine;
+      const s = await e.readState();
+      const w = e.width;
+      const h = e.height;
+      const plane = w * h;
+      let v = 0;
+      let c = 0;
+      for (let ch = 0; ch < 3; ch++) {
+        let mean = 0;
+        for (let i = 0; i < plane; i++) mean += s[ch * plane + i] ?? 0;
+        mean /= plane;
+        for (let y = 0; y < h; y++) {
+          for (let x = 0; x < w; x++) {
+            const a = (s[ch * plane + y * w + x] ?? 0) - mean;
+            const r = (s[ch * plane + y * w + ((x + 1) % w)] ?? 0) - mean;
+            const d = (s[ch * plane + ((y + 1) % h) * w + x] ?? 0) - mean;
+            v += a * a;
+            c += 0.5 * (a * r + a * d);
+          }
+        }
+      }
+      return c / v;
+    });
+  for (const id of ['#left', '#right']) {
+    await expect.poll(async () => (await info(page, id)).steps, { timeout: 90_000 }).toBeGreaterThan(40);
+    expect(await corr(id)).toBeGreaterThan(0.3);
+  }
+  expect(errors).toEqual([]);
+});
+
+test('attribute validation: console error and a visible error state', async ({ page }) => {
+  const errors = captureErrors(page);
+  await addWidgets(page, [
+    { src: MODEL_URL, solver: 'rk5', size: '64' },
+    { src: MODEL_URL, dt: 'fast', seed: '-1', size: '4096' },
+    { solver: 'rk4' },
+    { src: '/tests/e2e/fixtures/models/nope/model.json', size: '32' },
+  ]);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'error');
+  expect((await info(page, '#w0')).error).toContain('solver="rk5" is not a solver; expected one of euler, heun, midpoint, ralston, ssprk3, rk4');
+  const msg = page.locator('#w0').locator('.msg');
+  await expect(msg).toBeVisible();
+  await expect(msg).toContainText('rk5');
+  await expect(page.locator('#w1')).toHaveAttribute('state', 'error');
+  const e1 = (await info(page, '#w1')).error ?? '';
+  expect(e1).toContain('dt="fast"');
+  expect(e1).toContain('seed="-1"');
+  expect(e1).toContain('size="4096"');
+  await expect(page.locator('#w2')).toHaveAttribute('state', 'error');
+  expect((await info(page, '#w2')).error).toContain('src is required');
+  await expect(page.locator('#w3')).toHaveAttribute('state', 'error', { timeout: 30_000 });
+  expect((await info(page, '#w3')).error).toContain('HTTP 404');
+  expect(errors.filter((e) => e.startsWith('<noise-nca>:')).length).toBe(4);
+  // Fixing the attribute recovers.
+  await page.locator('#w0').evaluate((el) => el.setAttribute('solver', 'heun'));
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+});
+
+test('attributes after start: solver, dt and seed change the running engine', async ({ page }) => {
+  await addWidgets(page, [{ src: MODEL_URL, solver: 'rk4', dt: '0.5', seed: '7', size: '32', backend: 'cpu', paused: '' }]);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'paused', { timeout: 60_000 });
+  const read = (): Promise<{ solver: string; dt: number; steps: number }> =>
+    page.locator('#w0').evaluate((el) => {
+      const e = (el as HTMLElement & { engine: { solver: string; dt: number; steps: number } }).engine;
+      return { solver: e.solver, dt: e.dt, steps: e.steps };
+    });
+  expect(await read()).toEqual({ solver: 'rk4', dt: 0.5, steps: 0 });
+  await page.locator('#w0').evaluate((el) => {
+    el.setAttribute('solver', 'euler');
+    el.setAttribute('dt', '0.25');
+  });
+  expect(await read()).toMatchObject({ solver: 'euler', dt: 0.25 });
+  await page.locator('#w0').evaluate((el) => el.removeAttribute('paused'));
+  await expect.poll(async () => (await read()).steps, { timeout: 30_000 }).toBeGreaterThan(2);
+  // A new seed restarts from that seed's noise: the step count goes back to 0 and the
+  // state is the seed's, not the old run's.
+  const seedState = (): Promise<number[]> =>
+    page.locator('#w0').evaluate(async (el) => Array.from(await (el as HTMLElement & { engine: { readState(): Promise<Float32Array> } }).engine.readState()));
+  await page.locator('#w0').evaluate((el) => el.setAttribute('paused', ''));
+  await page.locator('#w0').evaluate((el) => el.setAttribute('seed', '8'));
+  await expect.poll(async () => (await read()).steps, { timeout: 30_000 }).toBe(0);
+  const eight = await seedState();
+  await page.locator('#w0').evaluate((el) => el.setAttribute('seed', '7'));
+  await expect.poll(async () => (await read()).steps, { timeout: 30_000 }).toBe(0);
+  const seven = await seedState();
+  expect(eight.some((v, i) => v !== seven[i])).toBe(true);
+});
+
+test('pauses off screen and resumes when scrolled into view', async ({ page }) => {
+  await addWidgets(page, [{ src: MODEL_URL, size: '32', backend: 'cpu', style: 'margin-top: 3000px' }]);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  await page.waitForTimeout(800);
+  expect((await info(page, '#w0')).steps).toBe(0);
+  await page.locator('#w0').scrollIntoViewIfNeeded();
+  await expect.poll(async () => (await info(page, '#w0')).steps, { timeout: 30_000 }).toBeGreaterThan(3);
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await page.waitForTimeout(300);
+  const a = (await info(page, '#w0')).steps;
+  await page.waitForTimeout(800);
+  expect((await info(page, '#w0')).steps).toBe(a);
+});
+
+test('WebGPU widgets share one device and free their GPU buffers when removed', async ({ page }) => {
+  const errors = captureErrors(page);
+  await addWidgets(page, [
+    { src: MODEL_URL, size: '32', backend: 'webgpu', solver: 'euler' },
+    { src: '/tests/e2e/fixtures/models/dotted_0201-rk4/model.json', size: '32', backend: 'webgpu', solver: 'euler' },
+  ]);
+  for (const id of ['#w0', '#w1']) {
+    await expect(page.locator(id)).toHaveAttribute('state', 'running', { timeout: 60_000 });
+    await expect(page.locator(id)).toHaveAttribute('data-backend', 'webgpu');
+  }
+  const r = await page.evaluate(async () => {
+    type E = { device: GPUDevice; liveBuffers: number; destroyed: boolean };
+    const [a, b] = [...document.querySelectorAll('noise-nca')].map((el) => (el as unknown as { engine: E }).engine);
+    if (!a || !b) throw new Error('two engines expected');
+    const same = a.device === b.device;
+    const live = a.liveBuffers;
+    document.querySelector('#w0')?.remove();
+    await new Promise((res) => setTimeout(res, 100));
+    return { same, live, afterLive: a.liveBuffers, destroyed: a.destroyed, otherAlive: !b.destroyed };
+  });
+  expect(r.same).toBe(true);
+  expect(r.live).toBeGreaterThan(0);
+  expect(r.afterLive).toBe(0);
+  expect(r.destroyed).toBe(true);
+  expect(r.otherAlive).toBe(true);
+  await expect.poll(async () => (await info(page, '#w1')).steps, { timeout: 30_000 }).toBeGreaterThan(2);
+  expect(errors).toEqual([]);
+});
