@@ -12,10 +12,12 @@ export function defaultGpu(): GPU | undefined {
 export interface AcquiredDevice {
   readonly device: GPUDevice;
   readonly adapterName: string;
+  /** A software fallback adapter (e.g. SwiftShader), where the CPU engine is faster. */
+  readonly fallback: boolean;
 }
 
 /** Requests an adapter and a device with the storage limits the engine can use. */
-export async function acquireDevice(gpu: GPU | undefined = defaultGpu()): Promise<AcquiredDevice> {
+export async function acquireDevice(gpu: GPU | undefined = defaultGpu(), label = 'nca device'): Promise<AcquiredDevice> {
   if (!gpu) throw new WebGPUUnavailableError('WebGPU is not available (no navigator.gpu)');
   let adapter: GPUAdapter | null;
   try {
@@ -26,13 +28,13 @@ export async function acquireDevice(gpu: GPU | undefined = defaultGpu()): Promis
   if (!adapter) throw new NoAdapterError('requestAdapter returned no adapter');
   try {
     const device = await adapter.requestDevice({
-      label: 'nca device',
+      label,
       requiredLimits: {
         maxStorageBufferBindingSize: adapter.limits.maxStorageBufferBindingSize,
         maxBufferSize: adapter.limits.maxBufferSize,
       },
     });
-    return { device, adapterName: adapterName(adapter.info) };
+    return { device, adapterName: adapterName(adapter.info), fallback: isFallback(adapter) };
   } catch (e) {
     throw new NoAdapterError(`requestDevice failed: ${e instanceof Error ? e.message : String(e)}`);
   }
@@ -42,4 +44,11 @@ export function adapterName(info: GPUAdapterInfo | undefined): string {
   if (!info) return 'unknown adapter';
   const parts = [info.vendor, info.architecture, info.device, info.description].filter((s) => typeof s === 'string' && s.length > 0);
   return parts.length > 0 ? parts.join(' / ') : 'unknown adapter';
+}
+
+/** GPUAdapterInfo.isFallbackAdapter, or the older GPUAdapter.isFallbackAdapter. */
+function isFallback(adapter: GPUAdapter): boolean {
+  const info = adapter.info as (GPUAdapterInfo & { isFallbackAdapter?: boolean }) | undefined;
+  const legacy = (adapter as GPUAdapter & { isFallbackAdapter?: boolean }).isFallbackAdapter;
+  return info?.isFallbackAdapter ?? legacy ?? false;
 }

@@ -1,8 +1,8 @@
 import { CpuEngine } from '../cpu/cpu-engine.js';
 import type { EngineOptions } from '../engine.js';
-import { OnnxMissingError } from '../errors.js';
+import { OnnxMissingError, WebGPUUnavailableError } from '../errors.js';
 import type { AnyEngine } from '../factory.js';
-import { adapterName } from '../gpu/device.js';
+import { acquireDevice, defaultGpu, type AcquiredDevice } from '../gpu/device.js';
 import { GpuEngine } from '../gpu/gpu-engine.js';
 import type { LoadedModel } from '../load.js';
 
@@ -28,48 +28,25 @@ export interface BackendChoice {
   readonly reason: string;
 }
 
-interface SharedGpu {
-  readonly device: GPUDevice;
-  readonly adapterName: string;
-  readonly fallback: boolean;
-}
-
-type GpuProbe = { readonly ok: true; readonly gpu: SharedGpu } | { readonly ok: false; readonly why: string };
+type GpuProbe = { readonly ok: true; readonly gpu: AcquiredDevice } | { readonly ok: false; readonly why: string };
 
 let probe: Promise<GpuProbe> | undefined;
 let users = 0;
 
 function probeGpu(): Promise<GpuProbe> {
-  probe ??= (async (): Promise<GpuProbe> => {
-    const gpu = (globalThis as { navigator?: { gpu?: GPU } }).navigator?.gpu;
-    if (!gpu) return { ok: false, why: 'this browser has no WebGPU (navigator.gpu is missing)' };
-    let adapter: GPUAdapter | null;
-    try {
-      adapter = await gpu.requestAdapter();
-    } catch (e) {
-      return { ok: false, why: `WebGPU requestAdapter failed: ${e instanceof Error ? e.message : String(e)}` };
-    }
-    if (!adapter) return { ok: false, why: 'WebGPU gave no adapter' };
-    const info = adapter.info as GPUAdapterInfo & { isFallbackAdapter?: boolean };
-    const legacy = (adapter as GPUAdapter & { isFallbackAdapter?: boolean }).isFallbackAdapter;
-    const fallback = info.isFallbackAdapter ?? legacy ?? false;
-    try {
-      const device = await adapter.requestDevice({
-        label: 'noise-nca shared device',
-        requiredLimits: {
-          maxStorageBufferBindingSize: adapter.limits.maxStorageBufferBindingSize,
-          maxBufferSize: adapter.limits.maxBufferSize,
-        },
-      });
+  probe ??= acquireDevice(defaultGpu(), 'noise-nca shared device').then(
+    (gpu): GpuProbe => {
       // A lost device is forgotten, so the next engine probes again.
-      void device.lost.then(() => {
+      void gpu.device.lost.then(() => {
         probe = undefined;
       });
-      return { ok: true, gpu: { device, adapterName: adapterName(info), fallback } };
-    } catch (e) {
-      return { ok: false, why: `WebGPU requestDevice failed: ${e instanceof Error ? e.message : String(e)}` };
-    }
-  })();
+      return { ok: true, gpu };
+    },
+    (e: unknown): GpuProbe => {
+      if (e instanceof WebGPUUnavailableError) return { ok: false, why: 'this browser has no WebGPU (navigator.gpu is missing)' };
+      return { ok: false, why: `WebGPU gave no adapter or device (${e instanceof Error ? e.message : String(e)})` };
+    },
+  );
   return probe;
 }
 
