@@ -9,7 +9,7 @@ import { chooseBackend, createSharedEngine, releaseDevice, retainDevice } from '
 // visible error state); the engine is freed when the element leaves the document; it
 // steps only while on screen; every instance on a page shares one GPUDevice.
 
-export type WidgetState = 'idle' | 'loading' | 'running' | 'paused' | 'error' | 'destroyed';
+export type WidgetState = 'idle' | 'loading' | 'running' | 'paused' | 'diverged' | 'error' | 'destroyed';
 
 const STYLE = `
 :host { display: inline-block; position: relative; width: var(--nca-size, 128px); aspect-ratio: 1; background: #111; vertical-align: top; }
@@ -17,6 +17,7 @@ canvas { width: 100%; height: 100%; display: block; image-rendering: pixelated; 
 .msg { position: absolute; inset: 0; display: flex; align-items: center; justify-content: center; padding: 6px;
   font: 12px/1.3 system-ui, sans-serif; color: #ddd; text-align: center; box-sizing: border-box; overflow: auto; }
 :host([state="error"]) .msg { color: #fff; background: #8b1a1a; }
+:host([state="diverged"]) .msg { color: #fff; background: rgba(139, 26, 26, 0.75); cursor: pointer; }
 :host([state="running"]) .msg, :host([state="paused"]) .msg { display: none; }
 `;
 
@@ -46,6 +47,10 @@ export class NoiseNcaElement extends HTMLElement {
     this.msg.className = 'msg';
     this.msg.part.add('message');
     this.root.append(style, this.msg);
+    // A diverged run restarts from its seed on a click.
+    this.msg.addEventListener('click', () => {
+      if (this.state === 'diverged') this.restart();
+    });
   }
 
   /** The running engine (for tests and hosts that want readState); undefined while loading. */
@@ -92,7 +97,8 @@ export class NoiseNcaElement extends HTMLElement {
       this.config = parsed.config;
       if (name === 'solver' && parsed.config.solver) engine.setSolver(parsed.config.solver);
       if (name === 'dt' && parsed.config.dt !== undefined) engine.setDt(parsed.config.dt);
-      if (name === 'seed') void engine.reset(parsed.config.seed).then(() => this.draw());
+      // A diverged state is garbage under any solver: a change restarts it from the seed.
+      if (name === 'seed' || this.state === 'diverged') void engine.reset(parsed.config.seed).then(() => this.draw());
       this.setState(parsed.config.paused ? 'paused' : 'running', '');
       this.kick();
       return;
@@ -158,6 +164,13 @@ export class NoiseNcaElement extends HTMLElement {
       }
       this.current = engine;
       engine.on('devicelost', (e) => this.fail(`GPU device lost: ${e.message}`));
+      engine.on('diverged', (e) => {
+        if (gen !== this.generation) return;
+        const why = e.reason === 'nonfinite' ? 'a value became NaN or infinite' : 'a value left the divergence bound';
+        const message = `diverged at step ${e.step} (${why}): ${engine.solver} at dt ${engine.dt} is unstable for this model. Click to restart.`;
+        this.setState('diverged', message);
+        this.dispatchEvent(new CustomEvent('nca-diverged', { detail: { step: e.step, reason: e.reason } }));
+      });
       const canvas = document.createElement('canvas');
       canvas.width = config.size;
       canvas.height = config.size;
@@ -177,6 +190,20 @@ export class NoiseNcaElement extends HTMLElement {
     }
   }
 
+  /** Re-seeds after a divergence and runs on. */
+  private restart(): void {
+    const e = this.current;
+    const c = this.config;
+    if (!e || !c || e.destroyed) return;
+    const gen = this.generation;
+    void e.reset(c.seed).then(() => {
+      if (gen !== this.generation) return;
+      this.draw();
+      this.setState(c.paused ? 'paused' : 'running', '');
+      this.kick();
+    });
+  }
+
   private draw(): void {
     if (this.current && this.canvas && !this.current.destroyed) this.current.render(this.canvas);
   }
@@ -184,7 +211,7 @@ export class NoiseNcaElement extends HTMLElement {
   private wantsToRun(): boolean {
     const c = this.config;
     const e = this.current;
-    if (!c || !e || e.destroyed || c.paused || !this.visible || this.state === 'error') return false;
+    if (!c || !e || e.destroyed || c.paused || !this.visible || this.state === 'error' || this.state === 'diverged') return false;
     return c.maxSteps === undefined || e.steps < c.maxSteps;
   }
 

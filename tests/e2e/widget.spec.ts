@@ -135,6 +135,33 @@ test('attributes after start: solver, dt and seed change the running engine', as
   expect(eight.some((v, i) => v !== seven[i])).toBe(true);
 });
 
+test('a diverging run shows its diverged state, fires nca-diverged and restarts on a click', async ({ page }) => {
+  const errors = captureErrors(page);
+  // Euler at dt 2 on the Euler-trained test model: unstable within a few dozen steps.
+  await addWidgets(page, [{ src: '/tests/e2e/fixtures/models/bubbly_0101-euler/model.json', solver: 'euler', dt: '2', size: '32', backend: 'cpu', 'steps-per-frame': '4' }]);
+  await page.locator('#w0').evaluate((el) => el.addEventListener('nca-diverged', () => el.setAttribute('data-diverged-event', '1')));
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'diverged', { timeout: 60_000 });
+  await expect(page.locator('#w0')).toHaveAttribute('data-diverged-event', '1');
+  const msg = page.locator('#w0').locator('.msg');
+  await expect(msg).toBeVisible();
+  await expect(msg).toContainText(/diverged at step \d+ .*euler at dt 2 is unstable/);
+  // Stepping stops while diverged.
+  const stopped = (await info(page, '#w0')).steps;
+  await page.waitForTimeout(500);
+  expect((await info(page, '#w0')).steps).toBe(stopped);
+  // A stable dt restarts it from the seed and it runs on.
+  await page.locator('#w0').evaluate((el) => el.setAttribute('dt', '0.5'));
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running');
+  await expect.poll(async () => (await info(page, '#w0')).steps, { timeout: 30_000 }).toBeGreaterThan(stopped + 8);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running');
+  // Back to dt 2: diverged again; a click on the message restarts it.
+  await page.locator('#w0').evaluate((el) => el.setAttribute('dt', '2'));
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'diverged', { timeout: 60_000 });
+  await msg.click();
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running');
+  expect(errors).toEqual([]);
+});
+
 test('pauses off screen and resumes when scrolled into view', async ({ page }) => {
   await addWidgets(page, [{ src: MODEL_URL, size: '32', backend: 'cpu', style: 'margin-top: 3000px' }]);
   await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
