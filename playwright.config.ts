@@ -13,7 +13,12 @@ const COMMON = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-b
 // A 'webgpu' canvas renders and screenshots on SwiftShader only with Vulkan on. Playwright
 // passes its own --enable-features list; a second flag would replace it, so its features
 // are repeated here.
-const WEBGPU = ['--enable-unsafe-webgpu', '--enable-features=CDPScreenshotNewSurface,SkipListAccountsWithoutGaiaCookies,Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'];
+const WEBGPU = [
+  '--enable-unsafe-webgpu',
+  '--enable-features=CDPScreenshotNewSurface,SkipListAccountsWithoutGaiaCookies,Vulkan',
+  '--use-vulkan=swiftshader',
+  '--use-angle=swiftshader',
+];
 const executablePath = process.env['CHROMIUM'] ?? '/usr/bin/chromium';
 
 export default defineConfig({

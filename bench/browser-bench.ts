@@ -1,8 +1,8 @@
 import * as ortWebgpu from 'onnxruntime-web/webgpu';
-import { parseModelText } from '../src/model.js';
 import { adapterName } from '../src/gpu/device.js';
+import { parseModelText } from '../src/model.js';
 import { TABLEAUX } from '../src/tableaux.js';
-import { budgetFor, SIZES, SOLVERS, type Row } from './measure.js';
+import { budgetFor, type Row, SIZES, SOLVERS } from './measure.js';
 import { ortEvalsPerSecond } from './ort-field-bench.js';
 import { benchOurEngines } from './our-engines.js';
 

@@ -3,15 +3,7 @@
 import { relative } from 'node:path';
 import { chromium } from 'playwright-core';
 
-const ARGS = [
-  '--no-sandbox',
-  '--disable-quic',
-  '--no-first-run',
-  '--disable-background-networking',
-  '--disable-component-update',
-  '--disable-sync',
-  '--enable-unsafe-webgpu',
-];
+const ARGS = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--enable-unsafe-webgpu'];
 
 export async function runBrowserBench(origin, modelDir, root, report, sizes) {
   const rel = relative(root, modelDir);

@@ -1,8 +1,8 @@
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { create, globals } from 'webgpu';
-import { parseModelText } from '../src/model.js';
 import { adapterName } from '../src/gpu/device.js';
+import { parseModelText } from '../src/model.js';
 import type { Row } from './measure.js';
 import { benchOurEngines } from './our-engines.js';
 

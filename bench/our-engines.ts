@@ -1,11 +1,18 @@
 import { CpuEngine } from '../src/cpu/cpu-engine.js';
 import { GpuEngine } from '../src/gpu/gpu-engine.js';
 import type { NcaModel } from '../src/model.js';
-import { budgetFor, SIZES, SOLVERS, stepsPerSecond, type Row } from './measure.js';
+import { budgetFor, type Row, SIZES, SOLVERS, stepsPerSecond } from './measure.js';
 
 // Steps per second of our two engines, in whatever environment this module runs in.
 
-export async function benchOurEngines(env: string, model: NcaModel, onnx: Uint8Array, device: GPUDevice | undefined, report: (row: Row) => void, sizes: readonly number[] = SIZES): Promise<void> {
+export async function benchOurEngines(
+  env: string,
+  model: NcaModel,
+  onnx: Uint8Array,
+  device: GPUDevice | undefined,
+  report: (row: Row) => void,
+  sizes: readonly number[] = SIZES,
+): Promise<void> {
   // Pipelines depend only on the model, and are cached per device (GPU) or module
   // (ORT wasm), so only the first measurement of each engine needs a warm-up step.
   let first = true;

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The TypeScript runtime's tests: installs what they need (idempotently, quickly when
-# already installed), type-checks, then runs vitest. Nothing is downloaded while the
+# already installed), lints, type-checks, then runs vitest. Nothing is downloaded while the
 # tests run. Called by scripts/test.sh when present.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,5 +27,7 @@ if [[ -z ${VK_ICD_FILENAMES:-} && -e /usr/lib/chromium/vk_swiftshader_icd.json ]
   export VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json
 fi
 
+# Lint and format check (Biome, biome.jsonc): `npm run format` fixes what it reports.
+npx biome check .
 npx tsc --noEmit -p tsconfig.json
 npx vitest run "$@"

@@ -3,9 +3,9 @@ import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
 import { EngineConfigError, EngineDestroyedError } from './errors.js';
 import { Emitter } from './events.js';
 import type { NcaModel } from './model.js';
-import { checkSeed, snapshot, type ScalarOrMap } from './params.js';
+import { checkSeed, type ScalarOrMap, snapshot } from './params.js';
 import { planStep, type StepPlan } from './solver.js';
-import { isSolverName, TABLEAUX, type SolverName } from './tableaux.js';
+import { isSolverName, type SolverName, TABLEAUX } from './tableaux.js';
 
 /** The model's training solver when it names a known tableau, else Euler. */
 export function defaultSolver(model: NcaModel): SolverName {

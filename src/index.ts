@@ -1,15 +1,16 @@
 // Public entry point of the runtime.
-export * from './errors.js';
-export type { EngineOptions, NcaEngine, EngineEvents, DivergedEvent, DeviceLostEvent, GpuErrorEvent, RenderView } from './engine.js';
-export { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
-export { parseModel, parseModelText, MODEL_LIMITS, FILTERS, type NcaModel, type TrainingInfo } from './model.js';
-export { loadModel, ModelFetchError, type LoadedModel } from './load.js';
-export { TABLEAUX, SOLVER_NAMES, isSolverName, type SolverName, type Tableau } from './tableaux.js';
-export { planStep, runSteps, type StepPlan, type StepOp, type StepBackend } from './solver.js';
-export { pcg, seededState } from './noise.js';
-export { stateToRgba } from './render-rgba.js';
-export type { ScalarOrMap } from './params.js';
+
 export { CpuEngine } from './cpu/cpu-engine.js';
-export { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
+export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine.js';
+export { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
+export * from './errors.js';
+export { type AnyEngine, type CreateEngineOptions, createEngine } from './factory.js';
 export { acquireDevice } from './gpu/device.js';
-export { createEngine, type CreateEngineOptions, type AnyEngine } from './factory.js';
+export { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
+export { type LoadedModel, loadModel, ModelFetchError } from './load.js';
+export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model.js';
+export { pcg, seededState } from './noise.js';
+export type { ScalarOrMap } from './params.js';
+export { stateToRgba } from './render-rgba.js';
+export { planStep, runSteps, type StepBackend, type StepOp, type StepPlan } from './solver.js';
+export { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX, type Tableau } from './tableaux.js';

@@ -9,18 +9,18 @@ export function isObject(v: unknown): v is JsonObject {
 }
 
 export function asObject(v: unknown, field: string): JsonObject {
-  if (!isObject(v)) throw new ModelTypeError(field, `expected an object, got ${describe(v)}`);
+  if (!isObject(v)) throw new ModelTypeError(field, `expected an object, got ${describeValue(v)}`);
   return v;
 }
 
 export function asString(v: unknown, field: string, maxLength = 1024): string {
-  if (typeof v !== 'string') throw new ModelTypeError(field, `expected a string, got ${describe(v)}`);
+  if (typeof v !== 'string') throw new ModelTypeError(field, `expected a string, got ${describeValue(v)}`);
   if (v.length > maxLength) throw new ModelRangeError(field, `string of ${v.length} characters exceeds ${maxLength}`);
   return v;
 }
 
 export function asNumber(v: unknown, field: string): number {
-  if (typeof v !== 'number') throw new ModelTypeError(field, `expected a number, got ${describe(v)}`);
+  if (typeof v !== 'number') throw new ModelTypeError(field, `expected a number, got ${describeValue(v)}`);
   if (!Number.isFinite(v)) throw new ModelRangeError(field, 'must be finite');
   return v;
 }
@@ -33,12 +33,12 @@ export function asInteger(v: unknown, field: string, min: number, max: number): 
 }
 
 export function asArray(v: unknown, field: string, maxLength: number): readonly unknown[] {
-  if (!Array.isArray(v)) throw new ModelTypeError(field, `expected an array, got ${describe(v)}`);
+  if (!Array.isArray(v)) throw new ModelTypeError(field, `expected an array, got ${describeValue(v)}`);
   if (v.length > maxLength) throw new ModelRangeError(field, `array of ${v.length} entries exceeds ${maxLength}`);
   return v;
 }
 
-export function describe(v: unknown): string {
+export function describeValue(v: unknown): string {
   if (v === null) return 'null';
   if (Array.isArray(v)) return 'an array';
   return typeof v;

@@ -1,5 +1,5 @@
 import { NcaError } from './errors.js';
-import { parseModelText, type NcaModel } from './model.js';
+import { type NcaModel, parseModelText } from './model.js';
 
 /** A validated model plus the bytes of its field.onnx when it has one. */
 export interface LoadedModel {

@@ -7,7 +7,10 @@ export type ScalarOrMap = number | Float32Array;
 export const MAX_GRID_SIDE = 4096;
 
 export function checkGrid(width: number, height: number): void {
-  for (const [name, v] of [['width', width], ['height', height]] as const) {
+  for (const [name, v] of [
+    ['width', width],
+    ['height', height],
+  ] as const) {
     if (!Number.isInteger(v) || v < 1 || v > MAX_GRID_SIDE) {
       throw new EngineConfigError(name, `must be an integer in [1, ${MAX_GRID_SIDE}], got ${v}`);
     }

@@ -66,7 +66,8 @@ export class CpuEngine extends EngineCore implements NcaEngine {
     // since the exported graph concatenates inv_dx and inv_dy and needs equal shapes.
     const scalar = typeof dx === 'number' && typeof dy === 'number';
     const [w, h] = scalar ? [1, 1] : [this.width, this.height];
-    const inverse = (v: ScalarOrMap, name: string): Float32Array => expandPositive(v, name, typeof v === 'number' ? w : this.width, typeof v === 'number' ? h : this.height, (x) => 1 / x);
+    const inverse = (v: ScalarOrMap, name: string): Float32Array =>
+      expandPositive(v, name, typeof v === 'number' ? w : this.width, typeof v === 'number' ? h : this.height, (x) => 1 / x);
     this.field.setInverseSpacing(inverse(dx, 'dx'), inverse(dy, 'dy'));
   }
 
@@ -130,7 +131,9 @@ export class CpuEngine extends EngineCore implements NcaEngine {
     this.isDestroyed = true;
     this.events.clear();
     // Release after queued work finishes, so an in-flight step never sees a dead session.
-    void this.idle().then(() => this.field.release()).catch(() => undefined);
+    void this.idle()
+      .then(() => this.field.release())
+      .catch(() => undefined);
   }
 
   private seeded(): Float32Array {

@@ -1,12 +1,12 @@
 import type { RenderView } from '../engine.js';
 import { defaultSolver } from '../engine-core.js';
 import type { AnyEngine } from '../factory.js';
-import { loadModel, type LoadedModel } from '../load.js';
+import { type LoadedModel, loadModel } from '../load.js';
 import { seededState } from '../noise.js';
 import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
-import { chooseBackend, createSharedEngine, type BackendChoice } from '../widget/backend.js';
+import { type BackendChoice, chooseBackend, createSharedEngine } from '../widget/backend.js';
 import { loadManifest, type ManifestEntry } from './manifest.js';
-import { DT_MAX, DT_MIN, GRID_SIZES, parseState, roundDt, serializeState, ZOOMS, type DemoState } from './url-state.js';
+import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, parseState, roundDt, serializeState, ZOOMS } from './url-state.js';
 
 // The demo page: one model growing on the chosen engine, every control of issue 4, a
 // side-by-side comparison, and a small window.ncaDemo hook the e2e tests read.
@@ -424,10 +424,22 @@ function setZoom(z: number): void {
 }
 
 function wire(): void {
-  fill(ui.solver, SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const));
-  fill(ui.solver2, SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const));
-  fill(ui.size, GRID_SIZES.map((s) => [String(s), `${s} × ${s}`] as const));
-  fill(ui.zoom, ZOOMS.map((z) => [String(z), `${z}×`] as const));
+  fill(
+    ui.solver,
+    SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const),
+  );
+  fill(
+    ui.solver2,
+    SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const),
+  );
+  fill(
+    ui.size,
+    GRID_SIZES.map((s) => [String(s), `${s} × ${s}`] as const),
+  );
+  fill(
+    ui.zoom,
+    ZOOMS.map((z) => [String(z), `${z}×`] as const),
+  );
   ui.dt.min = ui.dt2.min = String(Math.log10(DT_MIN));
   ui.dt.max = ui.dt2.max = String(Math.log10(DT_MAX));
 
@@ -559,12 +571,18 @@ async function start(): Promise<void> {
   try {
     models = await loadManifest(state.manifest);
   } catch (e) {
-    setStatus(`No models to show: ${e instanceof Error ? e.message : String(e)}. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`, 'error');
+    setStatus(
+      `No models to show: ${e instanceof Error ? e.message : String(e)}. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`,
+      'error',
+    );
     document.body.dataset['ready'] = 'error';
     return;
   }
   if (models.length === 0) {
-    setStatus(`No models to show: the manifest ${state.manifest} lists none yet. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`, 'error');
+    setStatus(
+      `No models to show: the manifest ${state.manifest} lists none yet. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`,
+      'error',
+    );
     document.body.dataset['ready'] = 'error';
     return;
   }

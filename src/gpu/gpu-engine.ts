@@ -5,13 +5,13 @@ import type { NcaModel } from '../model.js';
 import { checkGrid, expandPositive, type ScalarOrMap } from '../params.js';
 import { viewChannel } from '../render-rgba.js';
 import { runSteps, type StepBackend } from '../solver.js';
-import { TABLEAUX, type SolverName } from '../tableaux.js';
+import { type SolverName, TABLEAUX } from '../tableaux.js';
 import { acquireDevice } from './device.js';
 import { encodeParams, entries, MAX_COMBINE_TERMS } from './layout.js';
 import { interleave2, packState, packW1, packW2t, unpackState } from './pack.js';
 import { DEFAULT_TUNABLES, getPipelines, type KernelPipelines, type Tunables } from './pipelines.js';
-import { channelQuads } from './shader-source.js';
 import { GpuResources } from './resources.js';
+import { channelQuads } from './shader-source.js';
 
 export interface GpuEngineOptions extends EngineOptions {
   /** Use this device; the engine then never destroys it. */
@@ -295,7 +295,11 @@ export class GpuEngine extends EngineCore implements NcaEngine {
 
   private seedState(): void {
     this.current = 0;
-    this.device.queue.writeBuffer(this.buffers.seedParams, 0, encodeParams('seed', { width: this.width, height: this.height, seed: this.seed, noise_level: this.model.noiseLevel }));
+    this.device.queue.writeBuffer(
+      this.buffers.seedParams,
+      0,
+      encodeParams('seed', { width: this.width, height: this.height, seed: this.seed, noise_level: this.model.noiseLevel }),
+    );
     const encoder = this.device.createCommandEncoder({ label: 'nca seed' });
     const pass = encoder.beginComputePass({ label: 'nca seed pass' });
     this.dispatch(pass, 'seed', this.group('seed', 0));

@@ -1,5 +1,5 @@
-import { KERNELS, layoutEntries, type KernelName } from './layout.js';
-import { shaderSource, type ShaderFacts } from './shader-source.js';
+import { KERNELS, type KernelName, layoutEntries } from './layout.js';
+import { type ShaderFacts, shaderSource } from './shader-source.js';
 
 // Pipelines are keyed by compile-time facts only (kernel, channels, hidden, tunables,
 // target format); grid size, dt, seed and so on are uniforms. The cache lives per

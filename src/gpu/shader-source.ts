@@ -36,11 +36,6 @@ export function expandUnroll(source: string, count: number): string {
 
 /** The WGSL of a kernel with its model constants prepended as `const` declarations. */
 export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
-  const header = [
-    `const CHANNELS: u32 = ${facts.channels}u;`,
-    `const C4: u32 = ${channelQuads(facts.channels)}u;`,
-    `const HIDDEN: u32 = ${facts.hidden}u;`,
-    '',
-  ].join('\n');
+  const header = [`const CHANNELS: u32 = ${facts.channels}u;`, `const C4: u32 = ${channelQuads(facts.channels)}u;`, `const HIDDEN: u32 = ${facts.hidden}u;`, ''].join('\n');
   return header + expandUnroll(SOURCES[kernel], channelQuads(facts.channels));
 }

@@ -2,7 +2,7 @@ import { CpuEngine } from '../cpu/cpu-engine.js';
 import type { EngineOptions } from '../engine.js';
 import { OnnxMissingError, WebGPUUnavailableError } from '../errors.js';
 import type { AnyEngine } from '../factory.js';
-import { acquireDevice, defaultGpu, type AcquiredDevice } from '../gpu/device.js';
+import { type AcquiredDevice, acquireDevice, defaultGpu } from '../gpu/device.js';
 import { GpuEngine } from '../gpu/gpu-engine.js';
 import type { LoadedModel } from '../load.js';
 

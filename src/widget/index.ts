@@ -3,9 +3,9 @@ import { defineNoiseNca, NoiseNcaElement } from './noise-nca-element.js';
 
 defineNoiseNca();
 
-export { defineNoiseNca, NoiseNcaElement };
-export type { WidgetState } from './noise-nca-element.js';
 export { parseAttributes, type WidgetConfig } from './attributes.js';
+export type { WidgetState } from './noise-nca-element.js';
+export { defineNoiseNca, NoiseNcaElement };
 
 declare global {
   interface HTMLElementTagNameMap {

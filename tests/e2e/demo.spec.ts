@@ -1,5 +1,5 @@
 import { readFileSync } from 'node:fs';
-import { expect, test, type Page } from '@playwright/test';
+import { expect, type Page, test } from '@playwright/test';
 import { autocorrelation, captureErrors, demoPixels, hook, MANIFEST, meanAbsDiff, openDemo, setRange, waitStopped } from './helpers.js';
 
 // The demo page (index.html) on the test-only manifest. Most tests run the CPU engine on
@@ -84,7 +84,12 @@ test('model picker: thumbnails with training solver and dt; picking one loads it
   await expect(cards).toHaveCount(3);
   await expect(cards.nth(1).locator('.training')).toContainText('trained euler · dt 1');
   await expect(cards.nth(0).locator('img')).toHaveJSProperty('complete', true);
-  expect(await cards.nth(0).locator('img').evaluate((i) => (i as HTMLImageElement).naturalWidth)).toBeGreaterThan(0);
+  expect(
+    await cards
+      .nth(0)
+      .locator('img')
+      .evaluate((i) => (i as HTMLImageElement).naturalWidth),
+  ).toBeGreaterThan(0);
   await run(page, 8);
   const bubbly = await readState(page);
   await page.locator('.model[data-id="dotted_0201-rk4"]').click();
@@ -204,7 +209,7 @@ test('erase brush puts cells back to noise around the pointer only', async ({ pa
   for (let i = 0; i < after.length; i++) if (after[i] !== before[i]) changed.add(i % plane);
   // A disc of radius 3: 29 cells, all within 3 of (10, 20).
   expect(changed.size).toBe(29);
-  for (const p of changed) expect((p % 32 - 10) ** 2 + (Math.floor(p / 32) - 20) ** 2).toBeLessThanOrEqual(9);
+  for (const p of changed) expect(((p % 32) - 10) ** 2 + (Math.floor(p / 32) - 20) ** 2).toBeLessThanOrEqual(9);
   // Noise: every value of an erased cell in [-0.5, 0.5) * noise_level (1).
   for (const p of changed) for (let c = 0; c < 12; c++) expect(Math.abs(after[c * plane + p] ?? 9)).toBeLessThanOrEqual(0.5);
   expect((await steps(page))[0]).toBe(16);
@@ -336,7 +341,18 @@ test('the URL reflects the state: a link reproduces the view', async ({ page, co
   await run(page, 6);
   const here = await demoPixels(page);
   const url = new URL(page.url());
-  for (const [k, v] of [['model', 'bubbly_0101-euler'], ['solver', 'heun'], ['dt', '0.5'], ['seed', '5'], ['zoom', '2'], ['dy', '1.5'], ['view', '1'], ['backend', 'cpu'], ['size', '32'], ['paused', '1']]) {
+  for (const [k, v] of [
+    ['model', 'bubbly_0101-euler'],
+    ['solver', 'heun'],
+    ['dt', '0.5'],
+    ['seed', '5'],
+    ['zoom', '2'],
+    ['dy', '1.5'],
+    ['view', '1'],
+    ['backend', 'cpu'],
+    ['size', '32'],
+    ['paused', '1'],
+  ]) {
     expect(url.searchParams.get(k ?? ''), k).toBe(v);
   }
   const other = await context.newPage();

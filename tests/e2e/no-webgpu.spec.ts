@@ -1,5 +1,5 @@
 import { expect, test } from '@playwright/test';
-import { autocorrelation, captureErrors, demoPixels, MODEL_URL, openDemo, waitStopped, WIDGET_PAGE } from './helpers.js';
+import { autocorrelation, captureErrors, demoPixels, MODEL_URL, openDemo, WIDGET_PAGE, waitStopped } from './helpers.js';
 
 // Run by the 'no-webgpu' project: Chromium launched without --enable-unsafe-webgpu, and
 // navigator.gpu removed as well, so both ways WebGPU can be missing are covered.

@@ -1,5 +1,5 @@
 import { expect, test } from '@playwright/test';
-import { MODEL_URL, openDemo, waitStopped, WIDGET_PAGE } from './helpers.js';
+import { MODEL_URL, openDemo, WIDGET_PAGE, waitStopped } from './helpers.js';
 
 // Visual regression: deterministic stills (fixed model, seed and step count, then paused)
 // compared with the committed baselines in tests/e2e/__screenshots__ (tolerance in

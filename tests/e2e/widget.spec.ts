@@ -1,5 +1,5 @@
 import { readFileSync } from 'node:fs';
-import { expect, test, type Page } from '@playwright/test';
+import { expect, type Page, test } from '@playwright/test';
 import { captureErrors, MODEL_URL, STATIC, WIDGET_PAGE } from './helpers.js';
 
 // The <noise-nca> custom element, from the built module (dist/widget/noise-nca.js).

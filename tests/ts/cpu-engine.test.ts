@@ -65,7 +65,17 @@ describe('CPU engine behaviour', () => {
     const dt = Float32Array.from({ length: cells }, (_, i) => 0.2 + (i % 9) * 0.1);
     const dy = Float32Array.from({ length: cells }, (_, i) => 0.75 + (i % 4) * 0.25);
     const got = await stateAfter(() => CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'heun', dt, dx: 1.5, dy }), 3);
-    const want = referenceRun(golden.model, golden.seed, golden.height, golden.width, 'heun', dt, new Float32Array(cells).fill(1 / 1.5), dy.map((v) => 1 / v), 3);
+    const want = referenceRun(
+      golden.model,
+      golden.seed,
+      golden.height,
+      golden.width,
+      'heun',
+      dt,
+      new Float32Array(cells).fill(1 / 1.5),
+      dy.map((v) => 1 / v),
+      3,
+    );
     expect(maxAbsDiff(got, want)).toBeLessThanOrEqual(TOLERANCE);
   });
 

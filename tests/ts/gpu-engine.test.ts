@@ -4,7 +4,7 @@ import { EngineDestroyedError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { stateToRgba } from '../../src/render-rgba.js';
 import { loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
-import { getGpu, newDevice, releaseGpu, withValidation, type GpuHandle } from './helpers/gpu.js';
+import { type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 // The WGSL engine on Dawn (software Vulkan) against the PyTorch golden fixtures and the
 // CPU engine. Tolerance 1e-4 max abs error, the same as the CPU engine's: the kernels

@@ -2,15 +2,7 @@ import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
 import { decodeBase64, encodeFloat32 } from '../../src/base64.js';
-import {
-  ModelDataError,
-  ModelFormatError,
-  ModelRangeError,
-  ModelShapeError,
-  ModelTypeError,
-  NonFiniteWeightError,
-  UnsupportedVersionError,
-} from '../../src/errors.js';
+import { ModelDataError, ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from '../../src/errors.js';
 import { MODEL_LIMITS, parseModel, parseModelText } from '../../src/model.js';
 import { FIXTURES } from './helpers/fixtures.js';
 
@@ -32,7 +24,7 @@ function failure(mutate: (d: Doc) => void): ModelFormatError {
 }
 
 describe('model.json loader', () => {
-  it('accepts the exporter\'s golden model', () => {
+  it("accepts the exporter's golden model", () => {
     const m = parseModelText(text);
     expect(m.channels).toBe(12);
     expect(m.hidden).toBe(96);
@@ -136,7 +128,7 @@ describe('model.json loader', () => {
 });
 
 describe('strict base64', () => {
-  it('round-trips float32 and matches Node\'s decoder', () => {
+  it("round-trips float32 and matches Node's decoder", () => {
     const v = new Float32Array([0, -1.5, 3.25e-7, 65504, -0]);
     const s = encodeFloat32(v);
     expect(s).toBe(Buffer.from(v.buffer).toString('base64'));

@@ -2,13 +2,17 @@ import { describe, expect, it } from 'vitest';
 import { EngineConfigError } from '../../src/errors.js';
 import { stateToRgba } from '../../src/render-rgba.js';
 
-describe('state to RGBA (the CPU engine\'s render)', () => {
+describe("state to RGBA (the CPU engine's render)", () => {
   // 4 channels, 1 x 2 cells: channel-major C x H x W.
   const state = new Float32Array([
-    -0.5, 0.7, // c0
-    0.0, -2.0, // c1
-    0.25, Number.NaN, // c2
-    0.1, 0.2, // c3
+    -0.5,
+    0.7, // c0
+    0.0,
+    -2.0, // c1
+    0.25,
+    Number.NaN, // c2
+    0.1,
+    0.2, // c3
   ]);
 
   it('RGB = s[0:3] + 0.5, clamped, NaN black, alpha opaque', () => {

@@ -33,7 +33,10 @@ describe('Butcher tableaux', () => {
     const t = TABLEAUX[name];
     expect(t.b.reduce((x, y) => x + y, 0)).toBeCloseTo(1, 14);
     t.a.forEach((row, i) => {
-      expect(t.c[i]).toBeCloseTo(row.reduce((x, y) => x + y, 0), 14);
+      expect(t.c[i]).toBeCloseTo(
+        row.reduce((x, y) => x + y, 0),
+        14,
+      );
       row.forEach((v, j) => {
         if (j >= i) expect(v).toBe(0);
       });
@@ -74,7 +77,7 @@ describe('shared step executor', () => {
     expect(rk4.combines).toBe(4);
   });
 
-  it('one step of each method matches its Taylor polynomial on y\' = y', () => {
+  it("one step of each method matches its Taylor polynomial on y' = y", () => {
     // For linear problems an order-p RK method reproduces exp(h) to its degree-p Taylor polynomial.
     const h = 0.1;
     for (const name of SOLVER_NAMES) {

@@ -1,8 +1,8 @@
 import { readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { decodeFloat32 } from '../../../src/base64.js';
-import { parseModelText, type NcaModel } from '../../../src/model.js';
 import type { NcaEngine } from '../../../src/engine.js';
+import { type NcaModel, parseModelText } from '../../../src/model.js';
 import type { ScalarOrMap } from '../../../src/params.js';
 import type { SolverName } from '../../../src/tableaux.js';
 
@@ -69,7 +69,7 @@ export function loadGolden(): Golden {
   const plane = raw.height * raw.width;
   const n = model.channels * plane;
   const spacing = (v: RawCase['dx'], name: string): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, name));
-  const describe = (v: RawCase['dx']): string => (typeof v === 'number' ? String(v) : 'map');
+  const spacingLabel = (v: RawCase['dx']): string => (typeof v === 'number' ? String(v) : 'map');
   cached = {
     model,
     onnx,
@@ -86,7 +86,7 @@ export function loadGolden(): Golden {
       dx: spacing(c.dx, `cases[${i}].dx`),
       dy: spacing(c.dy, `cases[${i}].dy`),
       state: decodeFloat32(c.state, n, `cases[${i}].state`),
-      title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${describe(c.dx)} dy=${describe(c.dy)}`,
+      title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${spacingLabel(c.dx)} dy=${spacingLabel(c.dy)}`,
     })),
   };
   return cached;

@@ -62,14 +62,19 @@ export async function releaseGpu(): Promise<void> {
 export async function withValidation<T>(device: GPUDevice, body: () => Promise<T>): Promise<T> {
   device.pushErrorScope('validation');
   device.pushErrorScope('out-of-memory');
-  let result: T;
+  // The scopes are popped whether or not body throws; a GPU error wins over body's error
+  // (it is usually the cause) but names it.
+  let result: T | undefined;
+  let failure: { error: unknown } | undefined;
   try {
     result = await body();
-  } finally {
-    const oom = await device.popErrorScope();
-    const validation = await device.popErrorScope();
-    const err = validation ?? oom;
-    if (err) throw new Error(`GPU error: ${err.message}`);
+  } catch (error) {
+    failure = { error };
   }
-  return result;
+  const oom = await device.popErrorScope();
+  const validation = await device.popErrorScope();
+  const err = validation ?? oom;
+  if (err) throw new Error(`GPU error: ${err.message}${failure ? ` (body threw: ${String(failure.error)})` : ''}`);
+  if (failure) throw failure.error;
+  return result as T;
 }

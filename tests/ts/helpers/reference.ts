@@ -1,9 +1,9 @@
-import { combineInto } from '../../../src/cpu/cpu-math.js';
 import { encodeFloat32 } from '../../../src/base64.js';
-import { parseModel, type NcaModel } from '../../../src/model.js';
+import { combineInto } from '../../../src/cpu/cpu-math.js';
+import { type NcaModel, parseModel } from '../../../src/model.js';
 import { seededState } from '../../../src/noise.js';
 import { planStep, runSteps } from '../../../src/solver.js';
-import { TABLEAUX, type SolverName } from '../../../src/tableaux.js';
+import { type SolverName, TABLEAUX } from '../../../src/tableaux.js';
 
 // A plain-loop reference of docs/model-format.md "The field", straight from the
 // formulas, for model shapes the golden fixture does not cover (channels not a
@@ -56,7 +56,17 @@ export function referenceField(m: NcaModel, s: Float32Array, H: number, W: numbe
 }
 
 /** `steps` steps of `solver` with the reference field, through the shared executor. */
-export function referenceRun(m: NcaModel, seed: number, H: number, W: number, solver: SolverName, dt: Float32Array, invDx: Float32Array, invDy: Float32Array, steps: number): Float32Array {
+export function referenceRun(
+  m: NcaModel,
+  seed: number,
+  H: number,
+  W: number,
+  solver: SolverName,
+  dt: Float32Array,
+  invDx: Float32Array,
+  invDy: Float32Array,
+  steps: number,
+): Float32Array {
   const plan = planStep(TABLEAUX[solver]);
   const plane = H * W;
   let state: Float32Array = seededState(seed, m.channels, H, W, m.noiseLevel);
