@@ -1,0 +1,41 @@
+import { expect, test } from '@playwright/test';
+import { autocorrelation, captureErrors, demoPixels, waitStopped } from './helpers.js';
+
+// The page as the README's demo command serves it: the bundled models of
+// public/models/manifest.json, written by scripts/train-bundled.sh.
+
+interface Entry {
+  id: string;
+  path: string;
+  solver: string;
+  iterations: number;
+  thumbnail: string;
+}
+
+test('the default page opens on a bundled model and grows its texture', async ({ page }) => {
+  const errors = captureErrors(page);
+  await page.goto('/?size=64&seed=1&stop=60');
+  await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
+  const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
+  await expect(page.locator('.model')).toHaveCount(manifest.models.length);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', manifest.models[0]?.id ?? '');
+  await waitStopped(page, 60);
+  expect(autocorrelation(await demoPixels(page))).toBeGreaterThan(0.4);
+  expect(errors).toEqual([]);
+});
+
+test('every bundled model was trained at 128 px for at least 1000 iterations and ships its files', async ({ page }) => {
+  const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
+  expect(manifest.models.length).toBeGreaterThan(0);
+  for (const m of manifest.models) {
+    const model = (await (await page.request.get(`/models/${m.path}`)).json()) as { training: { image_size: number; iterations: number; solver: string; final_loss: number } };
+    expect(model.training.image_size, m.id).toBe(128);
+    expect(model.training.iterations, m.id).toBeGreaterThanOrEqual(1000);
+    expect(model.training.solver, m.id).toBe(m.solver);
+    expect(Number.isFinite(model.training.final_loss), m.id).toBe(true);
+    for (const file of [m.thumbnail, m.path.replace('model.json', 'field.onnx')]) {
+      const r = await page.request.get(`/models/${file}`);
+      expect(r.status(), file).toBe(200);
+    }
+  }
+});
