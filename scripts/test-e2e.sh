@@ -6,17 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-node.sh
-if [[ ! -x ${CHROMIUM:-/usr/bin/chromium} ]]; then
-  if [[ $(id -u) == 0 ]] && command -v apt-get > /dev/null; then
-    echo "test-e2e: apt-get install chromium"
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq > /dev/null
-    apt-get install -y -qq --no-install-recommends chromium > /dev/null
-  else
-    echo "test-e2e: ${CHROMIUM:-/usr/bin/chromium} is missing (apt-get install chromium)" >&2
-    exit 2
-  fi
-fi
+[[ -n ${CHROMIUM:-} ]] || scripts/setup-browser.sh
 echo "== widget build (dist/widget)"
 npx vite build -c vite.widget.config.ts --logLevel warn
 free_port() { node -e "const s=require('net').createServer().listen(0,'127.0.0.1',()=>{console.log(s.address().port);s.close()})"; }

@@ -75,6 +75,12 @@ export abstract class EngineCore {
     if (!Number.isInteger(n) || n < 0) throw new EngineConfigError('n', `must be a non-negative integer, got ${n}`);
   }
 
+  /** writeState's input must be a whole C x H x W state. */
+  protected checkStateLength(state: Float32Array): void {
+    const n = this.channels * this.width * this.height;
+    if (state.length !== n) throw new EngineConfigError('state', `must hold ${n} values (C x H x W), got ${state.length}`);
+  }
+
   protected resetSeed(seed: number | undefined): void {
     if (seed !== undefined) this.seed = checkSeed(seed);
   }

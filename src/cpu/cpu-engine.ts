@@ -101,7 +101,7 @@ export class CpuEngine extends EngineCore implements NcaEngine {
 
   writeState(state: Float32Array): Promise<void> {
     this.usable('writeState');
-    if (state.length !== this.state.length) throw new EngineConfigError('state', `must hold ${this.state.length} values (C x H x W), got ${state.length}`);
+    this.checkStateLength(state);
     const copy = state.slice();
     return this.enqueue(() => {
       this.state.set(copy);

@@ -6,7 +6,7 @@ import { seededState } from '../noise.js';
 import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
 import { type BackendChoice, chooseBackend, createSharedEngine } from '../widget/backend.js';
 import { loadManifest, type ManifestEntry } from './manifest.js';
-import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, parseState, roundDt, serializeState, ZOOMS } from './url-state.js';
+import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, parseState, roundDt, SPACING_RANGE, serializeState, ZOOMS } from './url-state.js';
 
 // The demo page: one model growing on the chosen engine, every control of issue 4, a
 // side-by-side comparison, and a small window.ncaDemo hook the e2e tests read.
@@ -122,7 +122,7 @@ function fill(select: HTMLSelectElement, options: readonly (readonly [string, st
   select.replaceChildren(...options.map(([value, label]) => new Option(label, value)));
 }
 
-function isNoiseNcaSolverLabel(s: SolverName): string {
+function solverLabel(s: SolverName): string {
   return s === 'heun' ? 'heun (improved Euler)' : s;
 }
 
@@ -424,14 +424,9 @@ function setZoom(z: number): void {
 }
 
 function wire(): void {
-  fill(
-    ui.solver,
-    SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const),
-  );
-  fill(
-    ui.solver2,
-    SOLVER_NAMES.map((s) => [s, isNoiseNcaSolverLabel(s)] as const),
-  );
+  const solverOptions = SOLVER_NAMES.map((s) => [s, solverLabel(s)] as const);
+  fill(ui.solver, solverOptions);
+  fill(ui.solver2, solverOptions);
   fill(
     ui.size,
     GRID_SIZES.map((s) => [String(s), `${s} × ${s}`] as const),
@@ -473,7 +468,7 @@ function wire(): void {
   });
   ui.zoom.addEventListener('change', () => setZoom(Number(ui.zoom.value)));
   const spacing = (): void => {
-    const ok = (v: number): boolean => Number.isFinite(v) && v >= 0.25 && v <= 4;
+    const ok = (v: number): boolean => Number.isFinite(v) && v >= SPACING_RANGE[0] && v <= SPACING_RANGE[1];
     const dx = Number(ui.dx.value);
     const dy = Number(ui.dy.value);
     if (ok(dx)) state.dx = dx;
@@ -570,17 +565,10 @@ async function start(): Promise<void> {
   wire();
   try {
     models = await loadManifest(state.manifest);
+    if (models.length === 0) throw new Error(`the manifest ${state.manifest} lists none yet`);
   } catch (e) {
     setStatus(
       `No models to show: ${e instanceof Error ? e.message : String(e)}. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`,
-      'error',
-    );
-    document.body.dataset['ready'] = 'error';
-    return;
-  }
-  if (models.length === 0) {
-    setStatus(
-      `No models to show: the manifest ${state.manifest} lists none yet. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`,
       'error',
     );
     document.body.dataset['ready'] = 'error';

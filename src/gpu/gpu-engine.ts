@@ -224,9 +224,8 @@ export class GpuEngine extends EngineCore implements NcaEngine {
 
   writeState(state: Float32Array): Promise<void> {
     this.usable('writeState');
-    const plane = this.width * this.height;
-    if (state.length !== this.channels * plane) throw new EngineConfigError('state', `must hold ${this.channels * plane} values (C x H x W), got ${state.length}`);
-    const packed = packState(state, this.channels, plane);
+    this.checkStateLength(state);
+    const packed = packState(state, this.channels, this.width * this.height);
     return this.enqueue(() => {
       this.device.queue.writeBuffer(this.currentState(), 0, packed);
       return this.device.queue.onSubmittedWorkDone();

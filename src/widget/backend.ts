@@ -1,9 +1,7 @@
-import { CpuEngine } from '../cpu/cpu-engine.js';
 import type { EngineOptions } from '../engine.js';
-import { OnnxMissingError, WebGPUUnavailableError } from '../errors.js';
-import type { AnyEngine } from '../factory.js';
+import { WebGPUUnavailableError } from '../errors.js';
+import { type AnyEngine, createEngine } from '../factory.js';
 import { type AcquiredDevice, acquireDevice, defaultGpu } from '../gpu/device.js';
-import { GpuEngine } from '../gpu/gpu-engine.js';
 import type { LoadedModel } from '../load.js';
 
 // Which engine a page runs, and the one GPUDevice every engine of the page shares
@@ -28,7 +26,8 @@ export interface BackendChoice {
   readonly reason: string;
 }
 
-type GpuProbe = { readonly ok: true; readonly gpu: AcquiredDevice } | { readonly ok: false; readonly why: string };
+/** why: one line for the page; error: the typed error (WebGPUUnavailableError, NoAdapterError) to rethrow. */
+type GpuProbe = { readonly ok: true; readonly gpu: AcquiredDevice } | { readonly ok: false; readonly why: string; readonly error: unknown };
 
 let probe: Promise<GpuProbe> | undefined;
 let users = 0;
@@ -43,8 +42,8 @@ function probeGpu(): Promise<GpuProbe> {
       return { ok: true, gpu };
     },
     (e: unknown): GpuProbe => {
-      if (e instanceof WebGPUUnavailableError) return { ok: false, why: 'this browser has no WebGPU (navigator.gpu is missing)' };
-      return { ok: false, why: `WebGPU gave no adapter or device (${e instanceof Error ? e.message : String(e)})` };
+      if (e instanceof WebGPUUnavailableError) return { ok: false, why: 'this browser has no WebGPU (navigator.gpu is missing)', error: e };
+      return { ok: false, why: `WebGPU gave no adapter or device (${e instanceof Error ? e.message : String(e)})`, error: e };
     },
   );
   return probe;
@@ -71,13 +70,10 @@ export async function chooseBackend(pref: BackendPreference): Promise<BackendCho
  * this throws rather than silently switching.
  */
 export async function createSharedEngine(loaded: LoadedModel, backend: 'webgpu' | 'cpu', options: EngineOptions): Promise<AnyEngine> {
-  if (backend === 'cpu') {
-    if (!loaded.onnx) throw new OnnxMissingError(`model ${loaded.model.name} has no field.onnx, which the CPU engine needs`);
-    return CpuEngine.create(loaded.model, loaded.onnx, options);
-  }
+  if (backend === 'cpu') return createEngine(loaded, { ...options, backend: 'cpu' });
   const p = await probeGpu();
-  if (!p.ok) throw new Error(p.why);
-  return GpuEngine.create(loaded.model, { ...options, device: p.gpu.device });
+  if (!p.ok) throw p.error;
+  return createEngine(loaded, { ...options, backend: 'webgpu', device: p.gpu.device });
 }
 
 /** Reference count of GPU users, so the shared device is released when the last goes. */
@@ -93,11 +89,4 @@ export function releaseDevice(): void {
   void pending.then((p) => {
     if (p.ok) p.gpu.device.destroy();
   });
-}
-
-/** For tests: the shared device, when one was created. */
-export async function sharedDevice(): Promise<GPUDevice | undefined> {
-  if (!probe) return undefined;
-  const p = await probe;
-  return p.ok ? p.gpu.device : undefined;
 }
