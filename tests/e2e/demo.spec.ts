@@ -21,8 +21,11 @@ function maxAbsDiff(a: number[], b: number[]): number {
 
 test('loads with no console errors and grows a texture from noise (CPU engine)', async ({ page }) => {
   const errors = captureErrors(page);
-  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 64, seed: 7, stop: 48 });
+  // Opened paused so the seed is read at step 0 (a playing page may already have stepped).
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 64, seed: 7, stop: 48, paused: 1 });
+  expect(await steps(page)).toEqual([0]);
   const noise = await demoPixels(page).then((p) => autocorrelation(p));
+  await page.locator('#play').click();
   await waitStopped(page, 48);
   const grown = autocorrelation(await demoPixels(page));
   // The seed is per-cell noise (autocorrelation ~0); the grown texture has structure.
