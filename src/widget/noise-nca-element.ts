@@ -1,5 +1,7 @@
+import { defaultSolver } from '../engine-core.js';
 import type { AnyEngine } from '../factory.js';
 import { loadModel } from '../load.js';
+import type { SolverName } from '../tableaux.js';
 import { parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
 import { chooseBackend, createSharedEngine, releaseDevice, retainDevice } from './backend.js';
 
@@ -29,6 +31,8 @@ export class NoiseNcaElement extends HTMLElement {
   private canvas: HTMLCanvasElement | undefined;
   private current: AnyEngine | undefined;
   private config: WidgetConfig | undefined;
+  /** The model's training solver: the one used while no solver attribute is set. */
+  private trainedSolver: SolverName = 'euler';
   private generation = 0;
   private visible = false;
   private frame = 0;
@@ -95,8 +99,9 @@ export class NoiseNcaElement extends HTMLElement {
     if (parsed.ok && engine && prev && !engine.destroyed && parsed.config.src === prev.src && parsed.config.size === prev.size && parsed.config.backend === prev.backend) {
       // Cheap changes keep the engine.
       this.config = parsed.config;
-      if (name === 'solver' && parsed.config.solver) engine.setSolver(parsed.config.solver);
-      if (name === 'dt' && parsed.config.dt !== undefined) engine.setDt(parsed.config.dt);
+      // A removed solver or dt goes back to what the widget starts with when it is absent.
+      if (name === 'solver') engine.setSolver(parsed.config.solver ?? this.trainedSolver);
+      if (name === 'dt') engine.setDt(parsed.config.dt ?? 1);
       // A diverged state is garbage under any solver: a change restarts it from the seed.
       if (name === 'seed' || this.state === 'diverged') void engine.reset(parsed.config.seed).then(() => this.draw());
       this.setState(parsed.config.paused ? 'paused' : 'running', '');
@@ -163,6 +168,7 @@ export class NoiseNcaElement extends HTMLElement {
         return;
       }
       this.current = engine;
+      this.trainedSolver = defaultSolver(loaded.model);
       engine.on('devicelost', (e) => this.fail(`GPU device lost: ${e.message}`));
       engine.on('diverged', (e) => {
         if (gen !== this.generation) return;
