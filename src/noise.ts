@@ -10,24 +10,26 @@ export function pcg(v: number): number {
 
 const TWO_POW_MINUS_24 = 2 ** -24;
 
-/** Seeded state, C x H x W float32: (u - 0.5) * noise_level, u from the hash. */
+/**
+ * The seed's value of channel c at cell p (row-major y * width + x) of a state with this
+ * many channels: (u - 0.5) * noise_level, u from the hash. seedHash is pcg(seed).
+ */
+export function seededValue(seedHash: number, p: number, c: number, channels: number, noiseLevel: number): number {
+  const index = (Math.imul(p, channels) + c) >>> 0;
+  const bits = pcg((index + seedHash) >>> 0);
+  // bits >>> 8 has 24 bits, so the float32 conversion and the scale are exact,
+  // and so is u - 0.5; the product is the one rounding.
+  const u = (bits >>> 8) * TWO_POW_MINUS_24;
+  return Math.fround((u - 0.5) * Math.fround(noiseLevel));
+}
+
+/** Seeded state, C x H x W float32 (seededValue of every cell and channel). */
 export function seededState(seed: number, channels: number, height: number, width: number, noiseLevel: number): Float32Array {
   const out = new Float32Array(channels * height * width);
   const seedHash = pcg(seed >>> 0);
-  const level = Math.fround(noiseLevel);
   const plane = height * width;
-  for (let y = 0; y < height; y++) {
-    for (let x = 0; x < width; x++) {
-      const p = y * width + x;
-      for (let c = 0; c < channels; c++) {
-        const index = (Math.imul(p, channels) + c) >>> 0;
-        const bits = pcg((index + seedHash) >>> 0);
-        // bits >>> 8 has 24 bits, so the float32 conversion and the scale are exact,
-        // and so is u - 0.5; the product is the one rounding.
-        const u = (bits >>> 8) * TWO_POW_MINUS_24;
-        out[c * plane + p] = Math.fround((u - 0.5) * level);
-      }
-    }
+  for (let p = 0; p < plane; p++) {
+    for (let c = 0; c < channels; c++) out[c * plane + p] = seededValue(seedHash, p, c, channels, noiseLevel);
   }
   return out;
 }

@@ -2,7 +2,7 @@ import type { RenderView } from '../engine.js';
 import { defaultSolver } from '../engine-core.js';
 import type { AnyEngine } from '../factory.js';
 import { type LoadedModel, loadModel } from '../load.js';
-import { seededState } from '../noise.js';
+import { pcg, seededValue } from '../noise.js';
 import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
 import { type BackendChoice, chooseBackend, createSharedEngine } from '../widget/backend.js';
 import { loadManifest, type ManifestEntry } from './manifest.js';
@@ -305,7 +305,8 @@ function eraseAt(cx: number, cy: number): Promise<void> {
     const { channels, noiseLevel } = loaded.model;
     const size = state.size;
     const plane = size * size;
-    const noise = seededState((state.seed + 0x9e3779b9 + eraseCount++) >>> 0, channels, size, size, noiseLevel);
+    // Fresh noise for each stroke, hashed only for the brushed cells.
+    const seedHash = pcg((state.seed + 0x9e3779b9 + eraseCount++) >>> 0);
     for (const p of panels) {
       const s = await p.engine.readState();
       for (let dy = -radius; dy <= radius; dy++) {
@@ -314,7 +315,7 @@ function eraseAt(cx: number, cy: number): Promise<void> {
           const x = (((cx + dx) % size) + size) % size;
           const y = (((cy + dy) % size) + size) % size;
           const i = y * size + x;
-          for (let c = 0; c < channels; c++) s[c * plane + i] = noise[c * plane + i] ?? 0;
+          for (let c = 0; c < channels; c++) s[c * plane + i] = seededValue(seedHash, i, c, channels, noiseLevel);
         }
       }
       await p.engine.writeState(s);
