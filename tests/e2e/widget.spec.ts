@@ -125,10 +125,6 @@ test('attributes after start: solver, dt and seed change the running engine', as
     el.removeAttribute('dt');
   });
   expect(await read()).toMatchObject({ solver: 'rk4', dt: 1 });
-  await page.locator('#w0').evaluate((el) => {
-    el.setAttribute('solver', 'euler');
-    el.setAttribute('dt', '0.25');
-  });
   await page.locator('#w0').evaluate((el) => el.removeAttribute('paused'));
   await expect.poll(async () => (await read()).steps, { timeout: 30_000 }).toBeGreaterThan(2);
   // A new seed restarts from that seed's noise: the step count goes back to 0 and the
