@@ -39,3 +39,11 @@ test('every bundled model was trained at 128 px for at least 1000 iterations and
     }
   }
 });
+
+test('the bundled set: at least 3 textures trained with RK4, and an Euler-trained counterpart of one', async ({ page }) => {
+  const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: (Entry & { texture: string })[] };
+  const rk4Textures = new Set(manifest.models.filter((m) => m.solver === 'rk4').map((m) => m.texture));
+  expect(rk4Textures.size).toBeGreaterThanOrEqual(3);
+  const eulerTwins = manifest.models.filter((m) => m.solver === 'euler' && rk4Textures.has(m.texture));
+  expect(eulerTwins.length).toBeGreaterThanOrEqual(1);
+});
