@@ -31,49 +31,50 @@ async function addWidgets(page: Page, attrs: Record<string, string>[]): Promise<
   }, attrs);
 }
 
-test('the example page: two widgets from one script tag grow their textures', async ({ page }) => {
+test('the example page: one script tag, two widgets; the RK4-trained model grows under RK4 and diverges under Euler', async ({ page }) => {
   const errors = captureErrors(page);
   // The page, as a host would write it, has exactly one script tag.
   const html = readFileSync('examples/two-widgets.html', 'utf8');
   expect(html.match(/<script\b/g)?.length).toBe(1);
   await page.goto(`${STATIC}/examples/two-widgets.html`);
-  for (const id of ['#left', '#right']) {
-    await expect(page.locator(id)).toHaveAttribute('state', 'running', { timeout: 60_000 });
-    await expect.poll(async () => (await info(page, id)).steps, { timeout: 60_000 }).toBeGreaterThan(5);
-  }
+  await expect(page.locator('#left')).toHaveAttribute('state', 'running', { timeout: 60_000 });
   const left = await info(page, '#left');
   expect(left.backend).toBe('cpu'); // auto on a software adapter
   await expect(page.locator('#left')).toHaveAttribute('data-backend', 'cpu');
-  // A texture grows: the state's RGB channels become spatially correlated (noise: ~0).
-  const corr = (id: string): Promise<number> =>
-    page.locator(id).evaluate(async (el) => {
-      const e = (el as HTMLElement & { engine: { readState(): Promise<Float32Array>; width: number; height: number } }).engine;
-      const s = await e.readState();
-      const w = e.width;
-      const h = e.height;
-      const plane = w * h;
-      let v = 0;
-      let c = 0;
-      for (let ch = 0; ch < 3; ch++) {
-        let mean = 0;
-        for (let i = 0; i < plane; i++) mean += s[ch * plane + i] ?? 0;
-        mean /= plane;
-        for (let y = 0; y < h; y++) {
-          for (let x = 0; x < w; x++) {
-            const a = (s[ch * plane + y * w + x] ?? 0) - mean;
-            const r = (s[ch * plane + y * w + ((x + 1) % w)] ?? 0) - mean;
-            const d = (s[ch * plane + ((y + 1) % h) * w + x] ?? 0) - mean;
-            v += a * a;
-            c += 0.5 * (a * r + a * d);
-          }
+  // Left, as trained: a texture grows, the state's RGB channels become spatially
+  // correlated (noise: ~0).
+  await expect.poll(async () => (await info(page, '#left')).steps, { timeout: 90_000 }).toBeGreaterThan(40);
+  const corr = await page.locator('#left').evaluate(async (el) => {
+    const e = (el as HTMLElement & { engine: { readState(): Promise<Float32Array>; width: number; height: number } }).engine;
+    const s = await e.readState();
+    const w = e.width;
+    const h = e.height;
+    const plane = w * h;
+    let v = 0;
+    let c = 0;
+    for (let ch = 0; ch < 3; ch++) {
+      let mean = 0;
+      for (let i = 0; i < plane; i++) mean += s[ch * plane + i] ?? 0;
+      mean /= plane;
+      for (let y = 0; y < h; y++) {
+        for (let x = 0; x < w; x++) {
+          const a = (s[ch * plane + y * w + x] ?? 0) - mean;
+          const r = (s[ch * plane + y * w + ((x + 1) % w)] ?? 0) - mean;
+          const d = (s[ch * plane + ((y + 1) % h) * w + x] ?? 0) - mean;
+          v += a * a;
+          c += 0.5 * (a * r + a * d);
         }
       }
-      return c / v;
-    });
-  for (const id of ['#left', '#right']) {
-    await expect.poll(async () => (await info(page, id)).steps, { timeout: 90_000 }).toBeGreaterThan(40);
-    expect(await corr(id)).toBeGreaterThan(0.3);
-  }
+    }
+    return c / v;
+  });
+  expect(corr).toBeGreaterThan(0.3);
+  // Right, the same model under forward Euler at dt 1: it leaves the divergence bound
+  // (step 73 for seed 7 in PyTorch) and the widget says so.
+  await expect(page.locator('#right')).toHaveAttribute('state', 'diverged', { timeout: 90_000 });
+  await expect(page.locator('#right').locator('.msg')).toContainText(/diverged at step \d+ .*euler at dt 1 is unstable/);
+  expect((await info(page, '#right')).steps).toBeGreaterThan(40);
+  await expect(page.locator('#left')).toHaveAttribute('state', 'running');
   expect(errors).toEqual([]);
 });
 

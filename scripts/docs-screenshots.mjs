@@ -1,0 +1,30 @@
+// Rewrites docs/screenshots/*.png (the README's pictures) from the running demo server:
+//   scripts/demo.sh &   then   node scripts/docs-screenshots.mjs [http://127.0.0.1:5173]
+// Each view is paused at a fixed step, so a rerun gives the same pictures.
+import { chromium } from '@playwright/test';
+
+const base = process.argv[2] ?? 'http://127.0.0.1:5173';
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  args: ['--no-sandbox', '--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'],
+});
+const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+
+async function demoAt(query, steps, file) {
+  await page.goto(`${base}/?${query}&stop=${steps}`);
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 60_000 });
+  await page.waitForFunction((n) => document.body.dataset.steps === String(n) && document.body.dataset.playing === '0', steps, { timeout: 120_000 });
+  await page.screenshot({ path: file });
+}
+
+await demoAt('model=banded_0037-rk4&seed=1', 200, 'docs/screenshots/demo.png');
+await demoAt('model=honeycombed_0061-rk4&seed=1&compare=1&solver=rk4&solver2=euler', 200, 'docs/screenshots/demo-compare-rk4-vs-euler.png');
+// The example page: wait for the Euler widget's diverged state, then pause the other.
+await page.goto(`${base}/examples/two-widgets.html`);
+await page.waitForFunction(() => document.querySelector('#right')?.getAttribute('state') === 'diverged' && document.querySelector('#left')?.steps >= 150, null, {
+  timeout: 180_000,
+});
+await page.evaluate(() => document.querySelector('#left')?.setAttribute('paused', ''));
+await page.screenshot({ path: 'docs/screenshots/two-widgets.png' });
+await browser.close();
+console.log('wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, two-widgets.png');
