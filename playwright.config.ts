@@ -1,4 +1,5 @@
 import { defineConfig } from '@playwright/test';
+import { CHROMIUM_PATH, COMMON_FLAGS, SWIFTSHADER_WEBGPU_FLAGS } from './scripts/chromium-flags.mjs';
 
 // End-to-end and visual-regression tests of the demo page and the <noise-nca> widget in
 // Debian's headless Chromium (../shared/DESIGN.md section 5). Run through
@@ -8,18 +9,6 @@ import { defineConfig } from '@playwright/test';
 const port = Number(process.env['E2E_PORT'] ?? 4173);
 const staticPort = Number(process.env['E2E_STATIC_PORT'] ?? 4174);
 const baseURL = `http://127.0.0.1:${port}`;
-
-const COMMON = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'];
-// A 'webgpu' canvas renders and screenshots on SwiftShader only with Vulkan on. Playwright
-// passes its own --enable-features list; a second flag would replace it, so its features
-// are repeated here.
-const WEBGPU = [
-  '--enable-unsafe-webgpu',
-  '--enable-features=CDPScreenshotNewSurface,SkipListAccountsWithoutGaiaCookies,Vulkan',
-  '--use-vulkan=swiftshader',
-  '--use-angle=swiftshader',
-];
-const executablePath = process.env['CHROMIUM'] ?? '/usr/bin/chromium';
 
 export default defineConfig({
   testDir: 'tests/e2e',
@@ -38,9 +27,9 @@ export default defineConfig({
   outputDir: 'tests/e2e/.results',
   use: { baseURL, viewport: { width: 1280, height: 900 }, deviceScaleFactor: 1, acceptDownloads: true },
   projects: [
-    { name: 'webgpu', testIgnore: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath, args: [...COMMON, ...WEBGPU] } } },
+    { name: 'webgpu', testIgnore: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS, ...SWIFTSHADER_WEBGPU_FLAGS] } } },
     // Launched without --enable-unsafe-webgpu: the CPU fallback.
-    { name: 'no-webgpu', testMatch: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath, args: COMMON } } },
+    { name: 'no-webgpu', testMatch: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS] } } },
   ],
   webServer: [
     {

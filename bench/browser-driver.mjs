@@ -2,13 +2,14 @@
 // the browser benchmark there. Flags: ../shared/DESIGN.md section 5.
 import { relative } from 'node:path';
 import { chromium } from 'playwright-core';
+import { CHROMIUM_PATH, COMMON_FLAGS } from '../scripts/chromium-flags.mjs';
 
-const ARGS = ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--enable-unsafe-webgpu'];
+const ARGS = [...COMMON_FLAGS, '--enable-unsafe-webgpu'];
 
 export async function runBrowserBench(origin, modelDir, root, report, sizes) {
   const rel = relative(root, modelDir);
   if (rel.startsWith('..')) throw new Error(`the bench model must be inside the repository for the dev server: ${modelDir}`);
-  const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args: ARGS });
+  const browser = await chromium.launch({ executablePath: CHROMIUM_PATH, headless: true, args: ARGS });
   try {
     const page = await browser.newPage();
     page.on('console', (msg) => {

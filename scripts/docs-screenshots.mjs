@@ -2,12 +2,10 @@
 //   scripts/demo.sh &   then   node scripts/docs-screenshots.mjs [http://127.0.0.1:5173]
 // Each view is paused at a fixed step, so a rerun gives the same pictures.
 import { chromium } from '@playwright/test';
+import { CHROMIUM_PATH, COMMON_FLAGS, SWIFTSHADER_WEBGPU_FLAGS } from './chromium-flags.mjs';
 
 const base = process.argv[2] ?? 'http://127.0.0.1:5173';
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: ['--no-sandbox', '--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'],
-});
+const browser = await chromium.launch({ executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS, ...SWIFTSHADER_WEBGPU_FLAGS] });
 const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
 
 async function demoAt(query, steps, file) {
