@@ -61,24 +61,42 @@ function luminance(p: Pixels, x0: number, w: number): number[] {
   return out;
 }
 
+/** Lag-1 sums of one W x H plane (x and y neighbours, torus), around the plane's mean. */
+function lag1Sums(plane: ArrayLike<number>, w: number, h: number): { c: number; v: number } {
+  let mean = 0;
+  for (let i = 0; i < w * h; i++) mean += plane[i] ?? 0;
+  mean /= w * h;
+  let v = 0;
+  let c = 0;
+  for (let y = 0; y < h; y++) {
+    for (let x = 0; x < w; x++) {
+      const a = (plane[y * w + x] ?? 0) - mean;
+      const r = (plane[y * w + ((x + 1) % w)] ?? 0) - mean;
+      const d = (plane[((y + 1) % h) * w + x] ?? 0) - mean;
+      v += a * a;
+      c += 0.5 * (a * r + a * d);
+    }
+  }
+  return { c, v };
+}
+
 /**
  * Mean lag-1 spatial autocorrelation of luminance (x and y neighbours, torus): about 0
  * for the seed's per-cell noise, clearly positive once a texture with structure grew.
  */
 export function autocorrelation(p: Pixels, x0 = 0, w = p.width): number {
-  const l = luminance(p, x0, w);
-  const h = p.height;
-  const mean = l.reduce((a, b) => a + b, 0) / l.length;
-  let v = 0;
+  const { c, v } = lag1Sums(luminance(p, x0, w), w, p.height);
+  return v === 0 ? 0 : c / v;
+}
+
+/** The same measure on an engine's C x H x W state, pooled over its RGB channels (0-2). */
+export function stateAutocorrelation(state: readonly number[], w: number, h: number): number {
   let c = 0;
-  for (let y = 0; y < h; y++) {
-    for (let x = 0; x < w; x++) {
-      const a = (l[y * w + x] ?? 0) - mean;
-      const r = (l[y * w + ((x + 1) % w)] ?? 0) - mean;
-      const d = (l[((y + 1) % h) * w + x] ?? 0) - mean;
-      v += a * a;
-      c += 0.5 * (a * r + a * d);
-    }
+  let v = 0;
+  for (let ch = 0; ch < 3; ch++) {
+    const sums = lag1Sums(state.slice(ch * w * h, (ch + 1) * w * h), w, h);
+    c += sums.c;
+    v += sums.v;
   }
   return v === 0 ? 0 : c / v;
 }

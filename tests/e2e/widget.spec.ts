@@ -1,6 +1,6 @@
 import { readFileSync } from 'node:fs';
 import { expect, type Page, test } from '@playwright/test';
-import { captureErrors, MODEL_URL, STATIC, WIDGET_PAGE } from './helpers.js';
+import { captureErrors, MODEL_URL, STATIC, stateAutocorrelation, WIDGET_PAGE } from './helpers.js';
 
 // The <noise-nca> custom element, from the built module (dist/widget/noise-nca.js).
 
@@ -44,31 +44,11 @@ test('the example page: one script tag, two widgets; the RK4-trained model grows
   // Left, as trained: a texture grows, the state's RGB channels become spatially
   // correlated (noise: ~0).
   await expect.poll(async () => (await info(page, '#left')).steps, { timeout: 90_000 }).toBeGreaterThan(40);
-  const corr = await page.locator('#left').evaluate(async (el) => {
+  const grown = await page.locator('#left').evaluate(async (el) => {
     const e = (el as HTMLElement & { engine: { readState(): Promise<Float32Array>; width: number; height: number } }).engine;
-    const s = await e.readState();
-    const w = e.width;
-    const h = e.height;
-    const plane = w * h;
-    let v = 0;
-    let c = 0;
-    for (let ch = 0; ch < 3; ch++) {
-      let mean = 0;
-      for (let i = 0; i < plane; i++) mean += s[ch * plane + i] ?? 0;
-      mean /= plane;
-      for (let y = 0; y < h; y++) {
-        for (let x = 0; x < w; x++) {
-          const a = (s[ch * plane + y * w + x] ?? 0) - mean;
-          const r = (s[ch * plane + y * w + ((x + 1) % w)] ?? 0) - mean;
-          const d = (s[ch * plane + ((y + 1) % h) * w + x] ?? 0) - mean;
-          v += a * a;
-          c += 0.5 * (a * r + a * d);
-        }
-      }
-    }
-    return c / v;
+    return { state: Array.from(await e.readState()), width: e.width, height: e.height };
   });
-  expect(corr).toBeGreaterThan(0.3);
+  expect(stateAutocorrelation(grown.state, grown.width, grown.height)).toBeGreaterThan(0.3);
   // Right, the same model under forward Euler at dt 1: it leaves the divergence bound
   // (step 73 for seed 7 in PyTorch) and the widget says so.
   await expect(page.locator('#right')).toHaveAttribute('state', 'diverged', { timeout: 90_000 });
