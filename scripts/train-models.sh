@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Train (or resume) a list of models and export each into public/models, listed in
+# public/models/manifest.json. Resumable: rerun after a stop; exported models are skipped.
+# Used by train-bundled.sh and train-zoo.sh, which set the variables below.
+#
+#   MODELS       "texture:solver ..." (texture = file stem in ../shared/textures)
+#   TRAIN_DIR    where progress lives: TRAIN_DIR/<id>/checkpoint.pt (small enough to commit;
+#                pool.pt is not, so a resume on another machine starts from a fresh pool and says so)
+#   ID_SUFFIX    appended to "<texture>-<solver>" to form the model id (default: none)
+#   ITERATIONS   optimiser steps (default 1000); the protocol's MultiStepLR milestones
+#                (1000 and 2000 of 3000) are scaled to it
+#   SIZE         target and training-state side in px (default 128)
+#   NOISE_LEVEL  seed noise amplitude (default: nca-train's)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup-python.sh
+bin=tools/train_py/.venv/bin
+: "${MODELS:?set MODELS to \"texture:solver ...\"}"
+: "${TRAIN_DIR:?set TRAIN_DIR}"
+iterations=${ITERATIONS:-1000}
+size=${SIZE:-128}
+milestones="$((iterations / 3)) $((2 * iterations / 3))"
+noise=()
+[[ -n ${NOISE_LEVEL:-} ]] && noise=(--noise-level "$NOISE_LEVEL")
+for spec in $MODELS; do
+  texture=${spec%%:*}
+  solver=${spec##*:}
+  id=$texture-$solver${ID_SUFFIX:-}
+  dir=$TRAIN_DIR/$id
+  if [[ -f public/models/$id/model.json ]]; then
+    echo "train-models: $id already exported"
+    continue
+  fi
+  resume=()
+  [[ -f $dir/checkpoint.pt ]] && resume=(--resume)
+  # shellcheck disable=SC2086  # milestones is two numbers
+  "$bin/nca-train" "../shared/textures/$texture.jpg" --solver "$solver" --iterations "$iterations" \
+    --image-size "$size" --seed-size "$size" "${noise[@]}" \
+    --lr-milestones $milestones --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
+  # flock: parallel workers (train-zoo.sh) share manifest.json, which nca-export rewrites.
+  flock public/models/.manifest.lock "$bin/nca-export" "$dir/export" --out "public/models/$id" --textures-dir ../shared/textures \
+    --manifest public/models/manifest.json
+done

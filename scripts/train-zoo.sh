@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Train (or resume) the model zoo: every texture of TEXTURES with Euler, Heun and RK4 at dt 1,
+# 1000 iterations, SIZE px, the seed paper's noise level 0.15, exported into public/models as
+# <texture>-<solver>-<SIZE>px. Models are shared out over WORKERS processes of one thread each
+# (on 2 cores two single-threaded runs train more per hour than one run on two threads), the
+# costliest first (RK4 costs about 2.5 Euler iterations, Heun 1.65). Resumable: rerun after a stop.
+# Logs: training/zoo/logs/worker-N.log.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# The pilot's two textures first, then the rest of the zoo: varied kinds from the paper's 20.
+TEXTURES=${TEXTURES:-"banded_0037 bubbly_0101 honeycombed_0061 dotted_0201 cracked_0085 fibrous_0145 interlaced_0081 flames"}
+SIZE=${SIZE:-64}
+WORKERS=${WORKERS:-2}
+scripts/setup-python.sh
+mkdir -p training/zoo/logs
+# Longest-processing-time-first assignment of "texture:solver" jobs to the least-loaded worker.
+mapfile -t lists < <(
+  for t in $TEXTURES; do printf '%s rk4 250\n%s heun 165\n%s euler 100\n' "$t" "$t" "$t"; done |
+    sort -s -k3,3nr | awk -v n="$WORKERS" '{ best = 0; for (w = 1; w < n; w++) if (load[w] < load[best]) best = w;
+                           load[best] += $3; jobs[best] = jobs[best] " " $1 ":" $2 }
+                         END { for (w = 0; w < n; w++) print jobs[w] }'
+)
+pids=()
+for w in "${!lists[@]}"; do
+  MODELS=${lists[$w]} TRAIN_DIR=training/zoo ID_SUFFIX=-${SIZE}px SIZE=$SIZE NOISE_LEVEL=0.15 NCA_LAB_THREADS=1 \
+    scripts/train-models.sh >> "training/zoo/logs/worker-$w.log" 2>&1 &
+  pids+=($!)
+  echo "train-zoo: worker $w:${lists[$w]}"
+done
+status=0
+for pid in "${pids[@]}"; do wait "$pid" || status=1; done
+exit $status
