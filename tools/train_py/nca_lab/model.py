@@ -21,12 +21,24 @@ FILTER_NAMES = ("identity", "sobel_x", "sobel_y", "laplacian")
 FEATURES_PER_CHANNEL = len(FILTER_NAMES)
 
 _SOBEL_X = torch.tensor([[-1.0, 0.0, 1.0], [-2.0, 0.0, 2.0], [-1.0, 0.0, 1.0]])
-_LAP_X = torch.tensor([[0.5, -1.0, 0.5], [3.0, -6.0, 3.0], [0.5, -1.0, 0.5]])
 _IDENTITY = torch.tensor([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+# lap_x of each Laplacian split (lap_y = lap_x.T); both sum to [[1,2,1],[2,-12,2],[1,2,1]], so
+# they differ only at dx != dy (docs/model-format.md, "Laplacian splits").
+_LAP_X = {
+    # [.5, 3, .5]^T (x) [1, -2, 1]: a second difference along x only, blind to curvature along y.
+    "separable": torch.tensor([[0.5, -1.0, 0.5], [3.0, -6.0, 3.0], [0.5, -1.0, 0.5]]),
+    # The official Noise-NCA code's: its lap_x also sees y curvature; kept for imported models.
+    "noise-nca": torch.tensor([[0.5, 0.0, 0.5], [2.0, -6.0, 2.0], [0.5, 0.0, 0.5]]),
+}
+LAPLACIAN_SPLITS = tuple(_LAP_X)
 
-# The five raw stencils; with spacings they combine into the four features:
-# (id, sx / dx, sy / dy, lap_x / dx^2 + lap_y / dy^2).
-RAW_STENCILS = torch.stack([_IDENTITY, _SOBEL_X, _SOBEL_X.T, _LAP_X, _LAP_X.T])
+
+def raw_stencils(split: str = "separable") -> torch.Tensor:
+    """The five raw stencils (id, sobel_x, sobel_y, lap_x, lap_y); with spacings they combine into
+    the four features (id, sx / dx, sy / dy, lap_x / dx^2 + lap_y / dy^2)."""
+    lap_x = _LAP_X[split]
+    return torch.stack([_IDENTITY, _SOBEL_X, _SOBEL_X.T, lap_x, lap_x.T])
+
 
 Spacing = float | torch.Tensor  # a scalar, or a per-pixel map broadcastable to [B, 1, H, W]
 
@@ -36,14 +48,19 @@ class NCAConfig:
     channels: int = 12  # state channels per cell; 0..2 are RGB
     hidden: int = 96  # width of the MLP's hidden layer
     noise_level: float = 1.0  # seed s0 = (U[0,1) - 0.5) * noise_level
+    laplacian_split: str = "separable"  # lap_x / lap_y pair used at dx != dy, one of LAPLACIAN_SPLITS
+
+    def __post_init__(self) -> None:
+        if self.laplacian_split not in _LAP_X:
+            raise ValueError(f"laplacian_split must be one of {LAPLACIAN_SPLITS}, got {self.laplacian_split!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
-def perception_stencils(dx: float = 1.0, dy: float = 1.0) -> torch.Tensor:
+def perception_stencils(dx: float = 1.0, dy: float = 1.0, split: str = "separable") -> torch.Tensor:
     """The four 3x3 stencils [id, sobel_x/dx, sobel_y/dy, laplacian] for scalar spacings."""
-    id_, sx, sy, lx, ly = RAW_STENCILS
+    id_, sx, sy, lx, ly = raw_stencils(split)
     return torch.stack([id_, sx / dx, sy / dy, lx / dx**2 + ly / dy**2])
 
 
@@ -62,7 +79,10 @@ class NoiseNCA(nn.Module):
         nn.init.zeros_(self.w1.bias)
         nn.init.zeros_(self.w2.weight)  # start from the identity dynamics ds/dt = 0
         self.use_fast_field = True  # False: plain autograd modules (the benchmark's baseline)
-        self.register_buffer("_unit_stencils", self._grouped(perception_stencils()), persistent=False)
+        self.register_buffer("_unit_stencils", self._grouped(self._stencils()), persistent=False)
+
+    def _stencils(self, dx: float = 1.0, dy: float = 1.0) -> torch.Tensor:
+        return perception_stencils(dx, dy, self.config.laplacian_split)
 
     def _grouped(self, stencils: torch.Tensor) -> torch.Tensor:
         # One grouped convolution does all channels at once: output 4c+f = filter f on channel c.
@@ -73,11 +93,11 @@ class NoiseNCA(nn.Module):
         c = self.config.channels
         padded = circular_pad(s)
         if not torch.is_tensor(dx) and not torch.is_tensor(dy):
-            weight = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(perception_stencils(dx, dy)).to(s)
+            weight = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)
             return F.conv2d(padded, weight, groups=c)
         # Per-pixel spacings: the raw stencils, then scale and combine per pixel.
         b, _, h, w = s.shape
-        raw = F.conv2d(padded, RAW_STENCILS.to(s).repeat(c, 1, 1).unsqueeze(1), groups=c).view(b, c, 5, h, w)
+        raw = F.conv2d(padded, raw_stencils(self.config.laplacian_split).to(s).repeat(c, 1, 1).unsqueeze(1), groups=c).view(b, c, 5, h, w)
         inv_dx = 1.0 / torch.as_tensor(dx, dtype=s.dtype).expand(b, 1, h, w)
         inv_dy = 1.0 / torch.as_tensor(dy, dtype=s.dtype).expand(b, 1, h, w)
         feats = torch.stack(
@@ -96,7 +116,7 @@ class NoiseNCA(nn.Module):
         if torch.is_tensor(dx) or torch.is_tensor(dy) or not self.use_fast_field:
             return self.field_reference(s, dx, dy)
         c, h = self.config.channels, self.config.hidden
-        stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(perception_stencils(dx, dy)).to(s)
+        stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)
         return fast_field(s, stencils, self.w1.weight.view(h, 4 * c), self.w1.bias, self.w2.weight.view(c, h))
 
     def field_reference(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:

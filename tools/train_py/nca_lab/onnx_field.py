@@ -3,8 +3,9 @@
 No tracing exporter: the graph is small and written explicitly so its inputs, opset and
 operators are exactly those documented in docs/model-format.md. Circular padding is
 Slice + Concat (supported by every backend, unlike Pad mode 'wrap'). The five raw stencils
-(id, sobel_x, sobel_y, lap_x, lap_y) are scaled per pixel by (1, 1/dx, 1/dy, 1/dx^2, 1/dy^2)
-and the Laplacian's two halves are summed inside W1, whose Laplacian column is duplicated.
+(id, sobel_x, sobel_y, lap_x, lap_y, the last two from the model's Laplacian split) are scaled
+per pixel by (1, 1/dx, 1/dy, 1/dx^2, 1/dy^2) and the Laplacian's two halves are summed inside
+W1, whose Laplacian column is duplicated.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from .model import RAW_STENCILS, NoiseNCA
+from .model import NoiseNCA, raw_stencils
 
 OPSET = 18
 INT_MAX = np.iinfo(np.int64).max
@@ -29,7 +30,7 @@ def build_field_graph(model: NoiseNCA) -> onnx.ModelProto:
     c, h = model.config.channels, model.config.hidden
     w1 = model.w1.weight.detach().reshape(h, c, 4).numpy()
     w1_raw = np.concatenate([w1, w1[:, :, 3:4]], axis=2).reshape(h, 5 * c, 1, 1)  # [id, sx, sy, lapx, lapy]
-    stencils = RAW_STENCILS.numpy().astype(np.float32)
+    stencils = raw_stencils(model.config.laplacian_split).numpy().astype(np.float32)  # the model's split
     inits = [
         _const("stencils", np.tile(stencils, (c, 1, 1))[:, None]),  # [5C, 1, 3, 3]
         _const("w1", w1_raw.astype(np.float32)),
