@@ -9,25 +9,50 @@ from pathlib import Path
 MANIFEST_VERSION = 1
 
 
-def update_manifest(manifest: Path, model_json: Path) -> dict:
-    """Add (or replace, by id) the entry for one exported model folder."""
+def group_key(texture: str | None, image_size: int | None, noise_level: float | None, fallback: str) -> str:
+    """The picker's card of a model: models of one texture, size and noise level differ only in
+    their training solver (e.g. "bubbly_0101 · 64 px · noise 0.15")."""
+    parts = [Path(texture).stem if texture else fallback]
+    if image_size is not None:
+        parts.append(f"{image_size} px")
+    if noise_level is not None:
+        parts.append(f"noise {noise_level:g}")
+    return " · ".join(parts)
+
+
+def manifest_entry(manifest: Path, model_json: Path) -> dict:
+    """The manifest's entry for one exported model folder (paths relative to the manifest)."""
     doc = json.loads(model_json.read_text())
     training = doc.get("training") or {}
     folder = model_json.parent
     rel = Path(os.path.relpath(folder, manifest.parent)).as_posix()
-    entry = {
+    texture = training.get("texture")
+    image_size = training.get("image_size")
+    noise_level = doc.get("noise_level")
+    return {
         "id": folder.name,
         "path": f"{rel}/model.json",
         "name": doc.get("name", folder.name),
-        "texture": training.get("texture"),
+        "texture": texture,
+        "group": group_key(texture, image_size, noise_level, folder.name),
+        "image_size": image_size,
+        "noise_level": noise_level,
         "solver": training.get("solver"),
         "dt": training.get("dt"),
         "iterations": training.get("iterations"),
         "final_loss": training.get("final_loss"),
         "thumbnail": f"{rel}/{doc['files']['thumbnail']}" if "thumbnail" in doc.get("files", {}) else None,
     }
+
+
+def update_manifest(manifest: Path, model_json: Path) -> dict:
+    """Add (or replace, by id) the entry for one exported model folder. The file is replaced
+    atomically, so a page never reads half of it (writers serialise with a lock: train-models.sh)."""
+    entry = manifest_entry(manifest, model_json)
     current = json.loads(manifest.read_text()) if manifest.exists() else {"version": MANIFEST_VERSION, "models": []}
     current["models"] = sorted([m for m in current["models"] if m["id"] != entry["id"]] + [entry], key=lambda m: m["id"])
     manifest.parent.mkdir(parents=True, exist_ok=True)
-    manifest.write_text(json.dumps(current, indent=2) + "\n")
+    tmp = manifest.with_name(f".{manifest.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(current, indent=2) + "\n")
+    os.replace(tmp, manifest)
     return entry
