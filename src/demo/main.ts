@@ -6,6 +6,8 @@ import { pcg, seededValue } from '../noise.js';
 import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
 import { type BackendChoice, chooseBackend, createSharedEngine } from '../widget/backend.js';
 import { loadManifest, type ManifestEntry } from './manifest.js';
+import { groupModels } from './model-groups.js';
+import { createPicker, type Picker } from './picker.js';
 import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, parseState, roundDt, SPACING_RANGE, serializeState, ZOOMS } from './url-state.js';
 
 // The demo page: one model growing on the chosen engine, every control of issue 4, a
@@ -61,6 +63,7 @@ const ui = {
 
 const state: DemoState = parseState(location.search);
 let models: ManifestEntry[] = [];
+let picker: Picker | undefined;
 let loaded: LoadedModel | undefined;
 let loadedUrl = '';
 let choice: BackendChoice | undefined;
@@ -177,7 +180,7 @@ function syncControls(): void {
   ui.solver2.value = state.solver2;
   ui.dt2.value = String(Math.log10(state.dt2));
   ui.dt2Value.value = String(state.dt2);
-  for (const b of ui.modelList.querySelectorAll<HTMLButtonElement>('.model')) b.setAttribute('aria-selected', String(b.dataset['id'] === state.model));
+  picker?.select(state.model);
   showPlaying();
   showPanels();
   updateUrl();
@@ -527,37 +530,12 @@ function onKey(e: KeyboardEvent): void {
 
 // ---------- model picker ----------
 
-function buildPicker(): void {
-  ui.modelList.replaceChildren(
-    ...models.map((m) => {
-      const b = document.createElement('button');
-      b.type = 'button';
-      b.className = 'model';
-      b.dataset['id'] = m.id;
-      b.setAttribute('role', 'option');
-      const img = document.createElement('img');
-      img.alt = '';
-      if (m.thumbnail) img.src = m.thumbnail;
-      const text = document.createElement('span');
-      const name = document.createElement('strong');
-      name.textContent = m.name;
-      const meta = document.createElement('small');
-      const trained = [m.solver ? `trained ${m.solver}` : 'training solver unknown', m.dt !== undefined ? `dt ${m.dt}` : ''];
-      if (m.iterations !== undefined) trained.push(`${m.iterations} it`);
-      if (m.finalLoss !== undefined) trained.push(`loss ${m.finalLoss.toFixed(2)}`);
-      meta.textContent = trained.filter(Boolean).join(' · ');
-      meta.className = 'training';
-      text.append(name, meta);
-      b.append(img, text);
-      b.addEventListener('click', () => {
-        if (state.model === m.id) return;
-        state.model = m.id;
-        state.solver = undefined; // the new model's training solver
-        void enqueue(rebuild);
-      });
-      return b;
-    }),
-  );
+function pickModel(id: string): void {
+  if (state.model === id) return;
+  state.model = id;
+  state.solver = undefined; // the new model's training solver
+  picker?.select(id);
+  void enqueue(rebuild);
 }
 
 // ---------- start ----------
@@ -576,7 +554,8 @@ async function start(): Promise<void> {
     return;
   }
   if (!current()) state.model = models[0]?.id ?? '';
-  buildPicker();
+  picker = createPicker(ui.modelList, groupModels(models), pickModel);
+  picker.select(state.model);
   ui.app.hidden = false;
   await enqueue(rebuild);
   document.body.dataset['ready'] = lastError ? 'error' : '1';

@@ -7,18 +7,29 @@ import { autocorrelation, captureErrors, demoPixels, waitStopped } from './helpe
 interface Entry {
   id: string;
   path: string;
+  group: string;
   solver: string;
   iterations: number;
   thumbnail: string;
 }
 
-test('the default page opens on a bundled model and grows its texture', async ({ page }) => {
+test('the default page opens on a bundled model, fetches only its files and grows its texture', async ({ page }) => {
   const errors = captureErrors(page);
+  const fetched: string[] = [];
+  page.on('request', (r) => {
+    const path = new URL(r.url()).pathname;
+    if (/\/(model\.json|field\.onnx)$/.test(path)) fetched.push(path);
+  });
   await page.goto('/?size=64&seed=1&stop=60');
   await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
   const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
+  // One card per group (texture, size, noise level), one button per model.
+  await expect(page.locator('.model-group')).toHaveCount(new Set(manifest.models.map((m) => m.group)).size);
   await expect(page.locator('.model')).toHaveCount(manifest.models.length);
-  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', manifest.models[0]?.id ?? '');
+  const first = manifest.models[0];
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', first?.id ?? '');
+  // The other models load only when picked.
+  expect(fetched).toEqual([`/models/${first?.path}`, `/models/${first?.path.replace('model.json', 'field.onnx')}`]);
   await waitStopped(page, 60);
   expect(autocorrelation(await demoPixels(page))).toBeGreaterThan(0.4);
   expect(errors).toEqual([]);

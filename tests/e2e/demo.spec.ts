@@ -1,6 +1,6 @@
 import { readFileSync } from 'node:fs';
 import { expect, type Page, test } from '@playwright/test';
-import { autocorrelation, captureErrors, demoPixels, hook, MANIFEST, meanAbsDiff, openDemo, setRange, waitStopped } from './helpers.js';
+import { autocorrelation, captureErrors, demoPixels, hook, MANIFEST, meanAbsDiff, openDemo, setRange, waitStopped, ZOO_MANIFEST } from './helpers.js';
 
 // The demo page (index.html) on the test-only manifest. Most tests run the CPU engine on
 // 32 px grids (fast and deterministic); one test covers the WebGPU engine.
@@ -81,11 +81,19 @@ test('missing and empty manifests show a clear message', async ({ page }) => {
   await expect(page.locator('#status')).toContainText('lists none yet');
 });
 
-test('model picker: thumbnails with training solver and dt; picking one loads it', async ({ page }) => {
+test('model picker: one card per texture with its training solvers; an older manifest (no groups) still loads; picking one loads it', async ({ page }) => {
   await openDemo(page, CPU32);
-  const cards = page.locator('.model');
-  await expect(cards).toHaveCount(3);
-  await expect(cards.nth(1).locator('.training')).toContainText('trained euler · dt 1');
+  const cards = page.locator('.model-group');
+  await expect(cards).toHaveCount(2);
+  await expect(page.locator('.model')).toHaveCount(3);
+  await expect(cards.nth(0).locator('strong')).toHaveText('bubbly_0101');
+  await expect(cards.nth(0).locator('.model')).toHaveText(['Euler', 'RK4']);
+  await expect(cards.nth(0)).toHaveAttribute('data-selected', '');
+  await expect(cards.nth(0).locator('.training')).toHaveText('trained rk4 · dt 1 · 150 it · loss 10.03');
+  await expect(cards.nth(0).locator('.model[data-id="bubbly_0101-euler"]')).toHaveAttribute(
+    'title',
+    'bubbly_0101-euler: trained with Euler, dt 1, 150 iterations, final loss 8.291',
+  );
   await expect(cards.nth(0).locator('img')).toHaveJSProperty('complete', true);
   expect(
     await cards
@@ -98,9 +106,80 @@ test('model picker: thumbnails with training solver and dt; picking one loads it
   await page.locator('.model[data-id="dotted_0201-rk4"]').click();
   await idle(page);
   await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'dotted_0201-rk4');
+  await expect(cards.nth(1)).toHaveAttribute('data-selected', '');
+  await expect(cards.nth(0)).not.toHaveAttribute('data-selected', '');
   expect(page.url()).toContain('model=dotted_0201-rk4');
   await run(page, 8);
   expect(maxAbsDiff(bubbly, await readState(page))).toBeGreaterThan(0.05);
+});
+
+test('zoo manifest: a card per texture, a button per training solver in tableau order; one click switches the model and the URL', async ({ page }) => {
+  const errors = captureErrors(page);
+  await openDemo(page, { ...CPU32, manifest: ZOO_MANIFEST, model: 'bubbly_0101-euler-64px' });
+  const cards = page.locator('.model-group');
+  await expect(cards).toHaveCount(2);
+  await expect(cards.locator('strong')).toHaveText(['bubbly_0101', 'dotted_0201']);
+  await expect(cards.nth(0).locator('.group-detail')).toHaveText('64 px · noise 1');
+  for (const card of [cards.nth(0), cards.nth(1)]) await expect(card.locator('.model')).toHaveText(['Euler', 'Heun', 'RK4']);
+  await expect(cards.nth(0)).toHaveAttribute('aria-labelledby', 'model-group-0 model-group-0-detail');
+  await expect(page.getByRole('group', { name: 'bubbly_0101 64 px · noise 1' }).getByRole('option')).toHaveCount(3);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveCount(1);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'bubbly_0101-euler-64px');
+  await run(page, 8);
+  const euler = await readState(page);
+  await cards.nth(0).getByRole('option', { name: /^RK4,/ }).click();
+  await idle(page);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'bubbly_0101-rk4-64px');
+  expect(new URL(page.url()).searchParams.get('model')).toBe('bubbly_0101-rk4-64px');
+  // The test solver follows the new model's training solver.
+  await expect(page.locator('#solver')).toHaveValue('rk4');
+  await expect(cards.nth(0).locator('.training')).toHaveText('trained rk4 · dt 1 · 150 it · loss 10.03');
+  await run(page, 8);
+  expect(maxAbsDiff(euler, await readState(page))).toBeGreaterThan(0.05);
+  expect(errors).toEqual([]);
+});
+
+test('model picker keyboard: one tab stop, arrows move, Enter and Space pick (Space does not toggle play)', async ({ page }) => {
+  await openDemo(page, { ...CPU32, manifest: ZOO_MANIFEST, model: 'bubbly_0101-heun-64px' });
+  const tabStops = page.locator('#model-list [tabindex="0"]');
+  await expect(tabStops).toHaveCount(1);
+  await expect(tabStops).toHaveAttribute('data-id', 'bubbly_0101-heun-64px');
+  await page.locator('.model[data-id="bubbly_0101-heun-64px"]').focus();
+  await page.keyboard.press('ArrowRight');
+  await expect(page.locator('.model[data-id="bubbly_0101-rk4-64px"]')).toBeFocused();
+  await page.keyboard.press('ArrowDown');
+  await expect(page.locator('.model[data-id="dotted_0201-rk4-64px"]')).toBeFocused();
+  await expect(tabStops).toHaveCount(1);
+  await page.keyboard.press('Home');
+  await expect(page.locator('.model[data-id="bubbly_0101-euler-64px"]')).toBeFocused();
+  await page.keyboard.press('Enter');
+  await idle(page);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'bubbly_0101-euler-64px');
+  await page.keyboard.press('End');
+  await page.keyboard.press('ArrowLeft');
+  await expect(page.locator('.model[data-id="dotted_0201-heun-64px"]')).toBeFocused();
+  await page.keyboard.press(' ');
+  await idle(page);
+  await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'dotted_0201-heun-64px');
+  expect(page.url()).toContain('model=dotted_0201-heun-64px');
+  await expect(page.locator('body')).toHaveAttribute('data-playing', '0');
+});
+
+test('only the selected model is downloaded at load; another is fetched when picked', async ({ page }) => {
+  const fetched: string[] = [];
+  page.on('request', (r) => {
+    const path = new URL(r.url()).pathname;
+    if (/\/(model\.json|field\.onnx|target\.png)$/.test(path)) fetched.push(path.replace('/tests/e2e/fixtures/models/', ''));
+  });
+  await openDemo(page, { ...CPU32, manifest: ZOO_MANIFEST, model: 'bubbly_0101-rk4-64px' });
+  await idle(page);
+  const models = (): string[] => fetched.filter((p) => !p.endsWith('target.png'));
+  expect(models()).toEqual(['bubbly_0101-rk4/model.json', 'bubbly_0101-rk4/field.onnx']);
+  // One thumbnail per card, not per model.
+  expect(fetched.filter((p) => p.endsWith('target.png')).length).toBeLessThanOrEqual(2);
+  await page.locator('.model[data-id="dotted_0201-euler-64px"]').click();
+  await idle(page);
+  expect(models()).toEqual(['bubbly_0101-rk4/model.json', 'bubbly_0101-rk4/field.onnx', 'dotted_0201-rk4/model.json', 'dotted_0201-rk4/field.onnx']);
 });
 
 test('test solver and dt change the integration', async ({ page }) => {

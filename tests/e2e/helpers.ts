@@ -9,6 +9,12 @@ export const STATIC = `http://127.0.0.1:${process.env['E2E_STATIC_PORT'] ?? 4174
 export const WIDGET_PAGE = `${STATIC}/tests/e2e/pages/widget.html`;
 
 export const MANIFEST = '/tests/e2e/fixtures/manifest.json';
+/**
+ * The picker's grouping: 2 textures x 3 training solvers in the zoo's manifest format
+ * (group, image_size, noise_level), listed out of tableau order. It reuses the three test
+ * models: the Heun entries point at Euler weights, and every dotted_0201 entry at the RK4 ones.
+ */
+export const ZOO_MANIFEST = '/tests/e2e/fixtures/zoo-manifest.json';
 export const MODEL = 'bubbly_0101-rk4';
 export const MODEL_URL = '/tests/e2e/fixtures/models/bubbly_0101-rk4/model.json';
 

@@ -1,0 +1,138 @@
+import type { ManifestEntry } from './manifest.js';
+import { type ModelGroup, optionLabels, solverLabel, trainingDescription, trainingSummary } from './model-groups.js';
+
+// The demo's model picker: a listbox of cards, one per texture (thumbnail, name, size and
+// noise level), each a group of options, one per training solver. One tab stop (roving
+// tabindex); Left / Right move between options, Up / Down between cards (to the same
+// solver where the card has it), Home / End to the ends; Enter or Space picks. Nothing is
+// fetched for a model until it is picked (thumbnails aside, loaded lazily).
+
+export interface Picker {
+  /** Marks the model selected (after a click, or when the page sets it). */
+  select(id: string): void;
+}
+
+interface Card {
+  readonly el: HTMLElement;
+  readonly options: readonly HTMLButtonElement[];
+  readonly models: readonly ManifestEntry[];
+  readonly training: HTMLElement;
+}
+
+function buildCard(group: ModelGroup, index: number, onPick: (id: string) => void): Card {
+  const el = document.createElement('div');
+  el.className = 'model-group';
+  el.dataset['group'] = group.key;
+  el.setAttribute('role', 'group');
+  const nameId = `model-group-${index}`;
+  const detailId = `${nameId}-detail`;
+  el.setAttribute('aria-labelledby', group.detail ? `${nameId} ${detailId}` : nameId);
+  // Shown for sighted users; the group's name and the options carry the same text for assistive technology.
+  const img = document.createElement('img');
+  img.alt = '';
+  img.loading = 'lazy';
+  img.decoding = 'async';
+  img.setAttribute('aria-hidden', 'true');
+  if (group.thumbnail) img.src = group.thumbnail;
+  const head = document.createElement('span');
+  head.className = 'group-head';
+  head.setAttribute('aria-hidden', 'true');
+  const name = document.createElement('strong');
+  name.id = nameId;
+  name.textContent = group.title;
+  const detail = document.createElement('small');
+  detail.id = detailId;
+  detail.className = 'group-detail';
+  detail.textContent = group.detail;
+  head.append(name, detail);
+  const row = document.createElement('span');
+  row.className = 'solvers';
+  const labels = optionLabels(group);
+  const options = group.models.map((m, i) => {
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'model';
+    b.dataset['id'] = m.id;
+    b.dataset['solver'] = m.solver ?? '';
+    b.setAttribute('role', 'option');
+    b.setAttribute('aria-selected', 'false');
+    b.tabIndex = -1;
+    const label = labels[i] ?? solverLabel(m.solver);
+    b.textContent = label;
+    const description = trainingDescription(m);
+    b.title = `${m.name}: ${description}`;
+    b.setAttribute('aria-label', `${label}, ${description}`);
+    b.addEventListener('click', () => onPick(m.id));
+    return b;
+  });
+  row.append(...options);
+  const training = document.createElement('small');
+  training.className = 'training';
+  training.setAttribute('aria-hidden', 'true');
+  el.append(img, head, row, training);
+  return { el, options, models: group.models, training };
+}
+
+export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], onPick: (id: string) => void): Picker {
+  const cards = groups.map((g, i) => buildCard(g, i, onPick));
+  const all = cards.flatMap((c) => c.options);
+  list.replaceChildren(...cards.map((c) => c.el));
+
+  const setTabStop = (target: HTMLButtonElement): void => {
+    for (const b of all) b.tabIndex = b === target ? 0 : -1;
+  };
+  const focus = (target: HTMLButtonElement | undefined): void => {
+    if (!target) return;
+    setTabStop(target);
+    target.focus();
+  };
+  /** The option of card `ci` for the solver of `from`, else at the same position (clamped). */
+  const inCard = (ci: number, from: HTMLButtonElement, pos: number): HTMLButtonElement | undefined => {
+    const card = cards[ci];
+    if (!card) return undefined;
+    return card.options.find((b) => b.dataset['solver'] && b.dataset['solver'] === from.dataset['solver']) ?? card.options[Math.min(pos, card.options.length - 1)];
+  };
+
+  list.addEventListener('focusin', (e) => {
+    if (e.target instanceof HTMLButtonElement && all.includes(e.target)) setTabStop(e.target);
+  });
+  list.addEventListener('keydown', (e) => {
+    if (e.ctrlKey || e.metaKey || e.altKey) return;
+    const current = e.target instanceof HTMLButtonElement ? e.target : undefined;
+    if (!current) return;
+    const i = all.indexOf(current);
+    if (i < 0) return;
+    const ci = cards.findIndex((c) => c.options.includes(current));
+    const pos = cards[ci]?.options.indexOf(current) ?? 0;
+    if (e.key === 'ArrowRight') focus(all[Math.min(all.length - 1, i + 1)]);
+    else if (e.key === 'ArrowLeft') focus(all[Math.max(0, i - 1)]);
+    else if (e.key === 'ArrowDown') focus(inCard(ci + 1, current, pos));
+    else if (e.key === 'ArrowUp') focus(inCard(ci - 1, current, pos));
+    else if (e.key === 'Home') focus(all[0]);
+    else if (e.key === 'End') focus(all[all.length - 1]);
+    else if (e.key === ' ' || e.key === 'Enter') {
+      // The button's own activation picks it; the page's shortcuts (Space: play) stay out.
+      e.stopPropagation();
+      return;
+    } else return;
+    e.preventDefault();
+    e.stopPropagation();
+  });
+
+  return {
+    select(id: string): void {
+      for (const c of cards) {
+        const k = c.models.findIndex((m) => m.id === id);
+        c.el.toggleAttribute('data-selected', k >= 0);
+        c.options.forEach((b, j) => {
+          b.setAttribute('aria-selected', String(j === k));
+        });
+        const shown = c.models[k] ?? c.models[0];
+        c.training.textContent = shown ? trainingSummary(shown) : '';
+      }
+      // The tab stop follows the selection unless the user is moving through the list.
+      const selected = all.find((b) => b.dataset['id'] === id) ?? all[0];
+      if (selected && !list.contains(document.activeElement)) setTabStop(selected);
+    },
+  };
+}
