@@ -1,5 +1,6 @@
 // The update field f(s) = W2 . relu(W1 . perc(s) + b1), perception and MLP fused, one
-// invocation per cell. CHANNELS, C4 (= ceil(CHANNELS / 4)) and HIDDEN are `const`s
+// invocation per cell. CHANNELS, C4 (= ceil(CHANNELS / 4)), HIDDEN and the model's
+// Laplacian split LAP_CORNER, LAP_ACROSS, LAP_ALONG, LAP_CENTRE are `const`s
 // prepended by the pipeline builder (src/gpu/shader-source.ts), which also expands the
 // `//@unroll q` ... `//@end` blocks once per channel quad, writing the quad index for
 // {q}. Unrolled registers instead of private arrays indexed in a loop make the kernel
@@ -67,9 +68,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
   // sobel_x = [[-1,0,1],[-2,0,2],[-1,0,1]], sobel_y its transpose (cross-correlation).
   let sx_{q} = ((a02_{q} - a00_{q}) + 2.0 * (a12_{q} - a10_{q}) + (a22_{q} - a20_{q})) * inv.x;
   let sy_{q} = ((a20_{q} - a00_{q}) + 2.0 * (a21_{q} - a01_{q}) + (a22_{q} - a02_{q})) * inv.y;
-  // lap_x = [[.5,-1,.5],[3,-6,3],[.5,-1,.5]], lap_y its transpose.
-  let lap_x_{q} = 0.5 * corners_{q} - (a01_{q} + a21_{q}) + 3.0 * (a10_{q} + a12_{q}) - 6.0 * a11_{q};
-  let lap_y_{q} = 0.5 * corners_{q} - (a10_{q} + a12_{q}) + 3.0 * (a01_{q} + a21_{q}) - 6.0 * a11_{q};
+  // lap_x = [[CORNER, ACROSS, CORNER], [ALONG, CENTRE, ALONG], [CORNER, ACROSS, CORNER]], lap_y its
+  // transpose: [[.5,-1,.5],[3,-6,3],[.5,-1,.5]] (separable) or [[.5,0,.5],[2,-6,2],[.5,0,.5]] (noise-nca).
+  let lap_x_{q} = LAP_CORNER * corners_{q} + LAP_ACROSS * (a01_{q} + a21_{q}) + LAP_ALONG * (a10_{q} + a12_{q}) + LAP_CENTRE * a11_{q};
+  let lap_y_{q} = LAP_CORNER * corners_{q} + LAP_ACROSS * (a10_{q} + a12_{q}) + LAP_ALONG * (a01_{q} + a21_{q}) + LAP_CENTRE * a11_{q};
   let lap_{q} = lap_x_{q} * inv_dx2 + lap_y_{q} * inv_dy2;
   var acc_{q} = vec4f(0.0);
   //@end

@@ -15,6 +15,22 @@ export const MODEL_LIMITS = {
 
 export const FILTERS = ['identity', 'sobel_x', 'sobel_y', 'laplacian'] as const;
 
+/**
+ * lap_x of each Laplacian split, 3x3 row-major (lap_y is its transpose); the Laplacian feature
+ * is lap_x / dx^2 + lap_y / dy^2, so the splits differ only at dx != dy (docs/model-format.md).
+ */
+export const LAPLACIAN_SPLITS = {
+  /** [.5, 3, .5]^T (x) [1, -2, 1]: a second difference along x only (ours, the default). */
+  separable: [0.5, -1, 0.5, 3, -6, 3, 0.5, -1, 0.5],
+  /** The official Noise-NCA code's; its lap_x also sees curvature along y. */
+  'noise-nca': [0.5, 0, 0.5, 2, -6, 2, 0.5, 0, 0.5],
+} as const satisfies Record<string, readonly number[]>;
+
+export type LaplacianSplit = keyof typeof LAPLACIAN_SPLITS;
+
+/** What a model.json without `laplacian_split` means. */
+export const DEFAULT_LAPLACIAN_SPLIT: LaplacianSplit = 'separable';
+
 /** Training metadata: shown to users, never used by the runtime. */
 export interface TrainingInfo {
   readonly source: string;
@@ -32,6 +48,7 @@ export interface NcaModel {
   readonly channels: number;
   readonly hidden: number;
   readonly noiseLevel: number;
+  readonly laplacianSplit: LaplacianSplit;
   /** [hidden, 4 * channels] row-major; feature 4c + f, f in (identity, sobel_x, sobel_y, laplacian). */
   readonly w1: Float32Array;
   /** [hidden] */
@@ -70,6 +87,7 @@ export function parseModel(json: unknown): NcaModel {
   const channels = asInteger(root['channels'], 'channels', MODEL_LIMITS.minChannels, MODEL_LIMITS.maxChannels);
   const hidden = asInteger(root['hidden'], 'hidden', MODEL_LIMITS.minHidden, MODEL_LIMITS.maxHidden);
   checkFilters(root['filters']);
+  const laplacianSplit = readSplit(root['laplacian_split']);
   const noiseLevel = asNumber(root['noise_level'], 'noise_level');
   if (!(noiseLevel > 0 && noiseLevel <= 100)) throw new ModelRangeError('noise_level', `${noiseLevel} is outside (0, 100]`);
 
@@ -86,6 +104,7 @@ export function parseModel(json: unknown): NcaModel {
     channels,
     hidden,
     noiseLevel,
+    laplacianSplit,
     w1,
     b1,
     w2,
@@ -99,6 +118,15 @@ function checkFilters(v: unknown): void {
   if (filters.length !== FILTERS.length || filters.some((f, i) => f !== FILTERS[i])) {
     throw new ModelFormatError('filters', `expected exactly ${JSON.stringify(FILTERS)} in version 1`);
   }
+}
+
+function readSplit(v: unknown): LaplacianSplit {
+  if (v === undefined) return DEFAULT_LAPLACIAN_SPLIT;
+  const split = asString(v, 'laplacian_split', 64);
+  if (!Object.hasOwn(LAPLACIAN_SPLITS, split)) {
+    throw new ModelFormatError('laplacian_split', `expected one of ${JSON.stringify(Object.keys(LAPLACIAN_SPLITS))}, got ${JSON.stringify(split)}`);
+  }
+  return split as LaplacianSplit;
 }
 
 function readTensor(v: unknown, field: string, shape: readonly number[]): Float32Array {

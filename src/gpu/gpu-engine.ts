@@ -85,7 +85,7 @@ export class GpuEngine extends EngineCore implements NcaEngine {
       throw new EngineConfigError('width', `a ${this.width} x ${this.height} grid exceeds this device's storage buffer limit`);
     }
     this.tunables = options.tunables ?? DEFAULT_TUNABLES;
-    this.pipelines = getPipelines(device, { channels: model.channels, hidden: model.hidden }, this.tunables);
+    this.pipelines = getPipelines(device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, this.tunables);
     this.res = new GpuResources(device);
     const S = GPUBufferUsage.STORAGE;
     const U = GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST;

@@ -1,8 +1,8 @@
 import { KERNELS, type KernelName, layoutEntries } from './layout.js';
 import { type ShaderFacts, shaderSource } from './shader-source.js';
 
-// Pipelines are keyed by compile-time facts only (kernel, channels, hidden, tunables,
-// target format); grid size, dt, seed and so on are uniforms. The cache lives per
+// Pipelines are keyed by compile-time facts only (kernel, channels, hidden, Laplacian split,
+// tunables, target format); grid size, dt, seed and so on are uniforms. The cache lives per
 // device, so engines sharing a device share pipelines and nothing is recompiled
 // when an engine is recreated.
 
@@ -27,7 +27,7 @@ export function getPipelines(device: GPUDevice, facts: ShaderFacts, tunables: Tu
     perDevice = new Map();
     caches.set(device, perDevice);
   }
-  const key = `${facts.channels}:${facts.hidden}:${tunables.workgroup.join('x')}`;
+  const key = `${facts.channels}:${facts.hidden}:${facts.laplacianSplit}:${tunables.workgroup.join('x')}`;
   let entry = perDevice.get(key);
   if (!entry) {
     entry = build(device, facts, tunables, key);

@@ -3,6 +3,7 @@ import combineWgsl from '../../shaders/combine.wgsl?raw';
 import fieldWgsl from '../../shaders/field.wgsl?raw';
 import renderWgsl from '../../shaders/render.wgsl?raw';
 import seedWgsl from '../../shaders/seed.wgsl?raw';
+import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model.js';
 import type { KernelName } from './layout.js';
 
 const SOURCES: Readonly<Record<KernelName, string>> = {
@@ -17,6 +18,7 @@ const SOURCES: Readonly<Record<KernelName, string>> = {
 export interface ShaderFacts {
   readonly channels: number;
   readonly hidden: number;
+  readonly laplacianSplit: LaplacianSplit;
 }
 
 export function channelQuads(channels: number): number {
@@ -34,8 +36,22 @@ export function expandUnroll(source: string, count: number): string {
   );
 }
 
+/** `const`s for the kernel's lap_x = [[CORNER, ACROSS, CORNER], [ALONG, CENTRE, ALONG], [CORNER, ACROSS, CORNER]]. */
+function laplacianConsts(split: LaplacianSplit): string[] {
+  const [corner, across, , along, centre] = LAPLACIAN_SPLITS[split];
+  // Exact decimal literals (String gives the shortest round-trip form); '.0' marks a float.
+  const f32 = (name: string, v: number): string => `const LAP_${name}: f32 = ${Number.isInteger(v) ? v.toFixed(1) : String(v)};`;
+  return [f32('CORNER', corner), f32('ACROSS', across), f32('ALONG', along), f32('CENTRE', centre)];
+}
+
 /** The WGSL of a kernel with its model constants prepended as `const` declarations. */
 export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
-  const header = [`const CHANNELS: u32 = ${facts.channels}u;`, `const C4: u32 = ${channelQuads(facts.channels)}u;`, `const HIDDEN: u32 = ${facts.hidden}u;`, ''].join('\n');
+  const header = [
+    `const CHANNELS: u32 = ${facts.channels}u;`,
+    `const C4: u32 = ${channelQuads(facts.channels)}u;`,
+    `const HIDDEN: u32 = ${facts.hidden}u;`,
+    ...laplacianConsts(facts.laplacianSplit),
+    '',
+  ].join('\n');
   return header + expandUnroll(SOURCES[kernel], channelQuads(facts.channels));
 }

@@ -2,7 +2,7 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
-import { loadGolden, maxAbs, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
+import { GOLDEN_FOLDERS, loadGolden, maxAbs, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { referenceRun } from './helpers/reference.js';
 
 // The CPU engine (onnxruntime-web wasm + TypeScript stages) against the PyTorch golden
@@ -12,19 +12,20 @@ const TOLERANCE = 1e-4;
 const golden = loadGolden();
 const size = { width: golden.width, height: golden.height, seed: golden.seed };
 
-describe('CPU engine vs PyTorch golden fixtures', () => {
+describe.each(GOLDEN_FOLDERS)('CPU engine vs PyTorch golden fixtures (%s)', (folder) => {
+  const set = loadGolden(folder);
   let engine: CpuEngine;
   beforeAll(async () => {
-    engine = await CpuEngine.create(golden.model, golden.onnx, size);
+    engine = await CpuEngine.create(set.model, set.onnx, size);
   });
   afterAll(() => engine.destroy());
 
   it('starts from the fixture initial state exactly', async () => {
-    expect(maxAbsDiff(await engine.readState(), golden.initial)).toBe(0);
+    expect(maxAbsDiff(await engine.readState(), set.initial)).toBe(0);
   });
 
-  it.each(golden.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
-    await engine.reset(golden.seed);
+  it.each(set.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
+    await engine.reset(set.seed);
     engine.setSolver(c.solver);
     engine.setDt(c.dt);
     engine.setSpacing(c.dx, c.dy);
@@ -32,19 +33,34 @@ describe('CPU engine vs PyTorch golden fixtures', () => {
     const state = await engine.readState();
     const err = maxAbsDiff(state, c.state);
     // The dynamics must actually move the state, or the comparison proves nothing.
-    expect(maxAbsDiff(c.state, golden.initial)).toBeGreaterThan(100 * TOLERANCE);
+    expect(maxAbsDiff(c.state, set.initial)).toBeGreaterThan(100 * TOLERANCE);
     expect(err).toBeLessThanOrEqual(TOLERANCE);
     expect(engine.steps).toBe(c.steps);
   });
 });
 
-describe.skipIf(golden.field === undefined)('field.onnx through onnxruntime-web wasm', () => {
-  it('f(initial) equals the PyTorch field within 1e-5', async () => {
-    const field = await OrtField.create(golden.onnx, golden.model.channels, golden.height, golden.width);
+describe('Laplacian split fixtures', () => {
+  it('hold the same weights under the noise-nca split, with states the split visibly changes', () => {
+    const other = loadGolden('golden-noise-nca');
+    expect([golden.model.laplacianSplit, other.model.laplacianSplit]).toEqual(['separable', 'noise-nca']);
+    expect(sameBits(other.model.w1, golden.model.w1) && sameBits(other.model.w2, golden.model.w2)).toBe(true);
+    for (const c of other.cases) {
+      const same = golden.cases.find((g) => g.title === c.title);
+      expect(same, c.title).toBeDefined();
+      // dx != dy in every noise-nca case, so an engine that ignored the split would fail it.
+      expect(maxAbsDiff(c.state, same?.state ?? c.state), c.title).toBeGreaterThan(100 * TOLERANCE);
+    }
+  });
+});
+
+describe.each(GOLDEN_FOLDERS)('field.onnx through onnxruntime-web wasm (%s)', (folder) => {
+  const set = loadGolden(folder);
+  it.skipIf(set.field === undefined)('f(initial) equals the PyTorch field within 1e-5', async () => {
+    const field = await OrtField.create(set.onnx, set.model.channels, set.height, set.width);
     try {
-      const out = new Float32Array(golden.initial.length);
-      await field.evaluate(golden.initial, out);
-      expect(maxAbsDiff(out, golden.field ?? new Float32Array(0))).toBeLessThanOrEqual(1e-5);
+      const out = new Float32Array(set.initial.length);
+      await field.evaluate(set.initial, out);
+      expect(maxAbsDiff(out, set.field ?? new Float32Array(0))).toBeLessThanOrEqual(1e-5);
     } finally {
       await field.release();
     }

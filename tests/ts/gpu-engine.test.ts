@@ -3,7 +3,7 @@ import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { EngineDestroyedError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { stateToRgba } from '../../src/render-rgba.js';
-import { loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
+import { GOLDEN_FOLDERS, loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 // The WGSL engine on Dawn (software Vulkan) against the PyTorch golden fixtures and the
@@ -36,16 +36,26 @@ describe.skipIf(gpuHandle === null)('WebGPU engine (Dawn)', () => {
     expect(sameBits(state, golden.initial)).toBe(true);
   });
 
-  it.each(golden.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
-    const state = await withValidation(device, async () => {
-      await engine.reset(golden.seed);
-      engine.setSolver(c.solver);
-      engine.setDt(c.dt);
-      engine.setSpacing(c.dx, c.dy);
-      await engine.step(c.steps);
-      return engine.readState();
+  // One engine per golden set: the Laplacian split is a model fact compiled into the kernel.
+  describe.each(GOLDEN_FOLDERS)('golden fixtures (%s)', (folder) => {
+    const set = loadGolden(folder);
+    let e: GpuEngine;
+    beforeAll(async () => {
+      e = await GpuEngine.create(set.model, { ...size, device });
     });
-    expect(maxAbsDiff(state, c.state)).toBeLessThanOrEqual(TOLERANCE);
+    afterAll(() => e?.destroy());
+
+    it.each(set.cases.map((c) => [c.title, c] as const))('%s', async (_title, c) => {
+      const state = await withValidation(device, async () => {
+        await e.reset(set.seed);
+        e.setSolver(c.solver);
+        e.setDt(c.dt);
+        e.setSpacing(c.dx, c.dy);
+        await e.step(c.steps);
+        return e.readState();
+      });
+      expect(maxAbsDiff(state, c.state)).toBeLessThanOrEqual(TOLERANCE);
+    });
   });
 
   it('matches the CPU engine step for step on a 64 x 48 grid (rk4, dt 0.5)', async () => {

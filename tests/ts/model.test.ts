@@ -3,7 +3,7 @@ import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
 import { decodeBase64, encodeFloat32 } from '../../src/base64.js';
 import { ModelDataError, ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from '../../src/errors.js';
-import { MODEL_LIMITS, parseModel, parseModelText } from '../../src/model.js';
+import { LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel, parseModelText } from '../../src/model.js';
 import { FIXTURES } from './helpers/fixtures.js';
 
 const text = readFileSync(join(FIXTURES, 'golden', 'model.json'), 'utf8');
@@ -35,6 +35,23 @@ describe('model.json loader', () => {
     expect([...m.w2].some((v) => v !== 0)).toBe(true);
   });
 
+  it('reads laplacian_split, and takes a file without it as the separable split', () => {
+    expect(parseModelText(text).laplacianSplit).toBe('separable');
+    const d = fresh();
+    d['laplacian_split'] = 'noise-nca';
+    expect(parseModel(d).laplacianSplit).toBe('noise-nca');
+    delete d['laplacian_split'];
+    expect(parseModel(d).laplacianSplit).toBe('separable');
+  });
+
+  it('has Laplacian splits that sum to the isotropic kernel, in the mirror-symmetric form the WGSL kernel assumes', () => {
+    for (const [name, k] of Object.entries(LAPLACIAN_SPLITS)) {
+      const sum = k.map((v, i) => v + (k[3 * (i % 3) + Math.floor(i / 3)] ?? 0));
+      expect(sum, name).toEqual([1, 2, 1, 2, -12, 2, 1, 2, 1]);
+      expect([k[2], k[6], k[8], k[7], k[5]], name).toEqual([k[0], k[0], k[0], k[1], k[3]]);
+    }
+  });
+
   it('accepts an imported checkpoint with null iterations and final_loss', () => {
     const d = fresh();
     d.training = { source: 'import', solver: 'rk4', dt: 1, iterations: null, final_loss: null };
@@ -51,6 +68,9 @@ describe('model.json loader', () => {
     ['hidden above the cap', (d) => (d['hidden'] = MODEL_LIMITS.maxHidden + 1), ModelRangeError, 'hidden'],
     ['hidden missing', (d) => delete d['hidden'], ModelTypeError, 'hidden'],
     ['filters reordered', (d) => (d['filters'] = ['identity', 'sobel_y', 'sobel_x', 'laplacian']), ModelFormatError, 'filters'],
+    ['laplacian_split unknown', (d) => (d['laplacian_split'] = 'official'), ModelFormatError, 'laplacian_split'],
+    ['laplacian_split inherited from Object', (d) => (d['laplacian_split'] = 'toString'), ModelFormatError, 'laplacian_split'],
+    ['laplacian_split not a string', (d) => (d['laplacian_split'] = 1), ModelTypeError, 'laplacian_split'],
     ['noise_level zero', (d) => (d['noise_level'] = 0), ModelRangeError, 'noise_level'],
     ['noise_level as a string', (d) => (d['noise_level'] = '1'), ModelTypeError, 'noise_level'],
     ['name too long', (d) => (d['name'] = 'x'.repeat(MODEL_LIMITS.maxNameChars + 1)), ModelRangeError, 'name'],

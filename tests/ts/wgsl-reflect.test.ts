@@ -8,9 +8,9 @@ import { expandUnroll, shaderSource } from '../../src/gpu/shader-source.js';
 
 const kernels = Object.keys(KERNELS) as KernelName[];
 const MODELS = [
-  { channels: 12, hidden: 96 },
-  { channels: 5, hidden: 7 },
-];
+  { channels: 12, hidden: 96, laplacianSplit: 'separable' },
+  { channels: 5, hidden: 7, laplacianSplit: 'noise-nca' },
+] as const;
 
 function expectedAccess(type: GPUBufferBindingType): { resourceType: ResourceType; access: string } {
   if (type === 'uniform') return { resourceType: ResourceType.Uniform, access: '' };
@@ -69,11 +69,22 @@ describe.each(MODELS)('WGSL reflection, channels $channels hidden $hidden', (fac
   });
 });
 
+describe('Laplacian split constants', () => {
+  it("give the field kernel the model's lap_x entries", () => {
+    const consts = (split: 'separable' | 'noise-nca'): string[] =>
+      shaderSource('field', { channels: 12, hidden: 96, laplacianSplit: split })
+        .split('\n')
+        .filter((line) => line.startsWith('const LAP_'));
+    expect(consts('separable')).toEqual(['const LAP_CORNER: f32 = 0.5;', 'const LAP_ACROSS: f32 = -1.0;', 'const LAP_ALONG: f32 = 3.0;', 'const LAP_CENTRE: f32 = -6.0;']);
+    expect(consts('noise-nca')).toEqual(['const LAP_CORNER: f32 = 0.5;', 'const LAP_ACROSS: f32 = 0.0;', 'const LAP_ALONG: f32 = 2.0;', 'const LAP_CENTRE: f32 = -6.0;']);
+  });
+});
+
 describe('unroll expansion', () => {
   it('repeats a block once per quad with the index substituted, and leaves no markers', () => {
     const src = 'a\n  //@unroll q\n  let v_{q} = {q}u;\n  //@end\nb\n';
     expect(expandUnroll(src, 3)).toBe('a\n  let v_0 = 0u;\n  let v_1 = 1u;\n  let v_2 = 2u;\nb\n');
-    const code = shaderSource('field', { channels: 12, hidden: 96 })
+    const code = shaderSource('field', MODELS[0])
       .split('\n')
       .filter((line) => !line.trim().startsWith('//'));
     expect(code.join('\n')).not.toMatch(/@unroll|@end|\{q\}/);

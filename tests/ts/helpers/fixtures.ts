@@ -58,19 +58,24 @@ interface RawGolden {
   cases: RawCase[];
 }
 
-let cached: Golden | undefined;
+/** The golden sets: one folder per Laplacian split (the noise-nca one holds only dx != dy cases). */
+export const GOLDEN_FOLDERS = ['golden', 'golden-noise-nca'] as const;
+export type GoldenFolder = (typeof GOLDEN_FOLDERS)[number];
 
-export function loadGolden(): Golden {
-  if (cached) return cached;
-  const raw = readJson('golden', 'golden.json') as RawGolden;
-  const model = parseModelText(readFileSync(join(FIXTURES, 'golden', raw.model), 'utf8'));
+const cached = new Map<GoldenFolder, Golden>();
+
+export function loadGolden(folder: GoldenFolder = 'golden'): Golden {
+  const hit = cached.get(folder);
+  if (hit) return hit;
+  const raw = readJson(folder, 'golden.json') as RawGolden;
+  const model = parseModelText(readFileSync(join(FIXTURES, folder, raw.model), 'utf8'));
   const onnxName = model.files.onnx ?? 'field.onnx';
-  const onnx = new Uint8Array(readFileSync(join(FIXTURES, 'golden', onnxName)));
+  const onnx = new Uint8Array(readFileSync(join(FIXTURES, folder, onnxName)));
   const plane = raw.height * raw.width;
   const n = model.channels * plane;
   const spacing = (v: RawCase['dx'], name: string): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, name));
   const spacingLabel = (v: RawCase['dx']): string => (typeof v === 'number' ? String(v) : 'map');
-  cached = {
+  const golden: Golden = {
     model,
     onnx,
     height: raw.height,
@@ -89,7 +94,8 @@ export function loadGolden(): Golden {
       title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${spacingLabel(c.dx)} dy=${spacingLabel(c.dy)}`,
     })),
   };
-  return cached;
+  cached.set(folder, golden);
+  return golden;
 }
 
 export function maxAbsDiff(a: Float32Array, b: Float32Array): number {

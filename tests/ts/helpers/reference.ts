@@ -1,6 +1,6 @@
 import { encodeFloat32 } from '../../../src/base64.js';
 import { combineInto } from '../../../src/cpu/cpu-math.js';
-import { type NcaModel, parseModel } from '../../../src/model.js';
+import { LAPLACIAN_SPLITS, type NcaModel, parseModel } from '../../../src/model.js';
 import { seededState } from '../../../src/noise.js';
 import { planStep, runSteps } from '../../../src/solver.js';
 import { type SolverName, TABLEAUX } from '../../../src/tableaux.js';
@@ -11,14 +11,15 @@ import { type SolverName, TABLEAUX } from '../../../src/tableaux.js';
 
 const SOBEL_X = [-1, 0, 1, -2, 0, 2, -1, 0, 1];
 const SOBEL_Y = [-1, -2, -1, 0, 0, 0, 1, 2, 1];
-const LAP_X = [0.5, -1, 0.5, 3, -6, 3, 0.5, -1, 0.5];
-const LAP_Y = [0.5, 3, 0.5, -1, -6, -1, 0.5, 3, 0.5];
+const transpose3 = (k: readonly number[]): number[] => [0, 3, 6, 1, 4, 7, 2, 5, 8].map((i) => k[i] ?? 0);
 
 export function referenceField(m: NcaModel, s: Float32Array, H: number, W: number, invDx: Float32Array, invDy: Float32Array): Float32Array {
   const C = m.channels;
   const plane = H * W;
   const out = new Float32Array(C * plane);
   const perc = new Float64Array(4 * C);
+  const lapX = LAPLACIAN_SPLITS[m.laplacianSplit];
+  const lapY = transpose3(lapX);
   for (let y = 0; y < H; y++) {
     for (let x = 0; x < W; x++) {
       const p = y * W + x;
@@ -33,8 +34,8 @@ export function referenceField(m: NcaModel, s: Float32Array, H: number, W: numbe
             const i = r * 3 + q;
             sx += (SOBEL_X[i] ?? 0) * v;
             sy += (SOBEL_Y[i] ?? 0) * v;
-            lx += (LAP_X[i] ?? 0) * v;
-            ly += (LAP_Y[i] ?? 0) * v;
+            lx += (lapX[i] ?? 0) * v;
+            ly += (lapY[i] ?? 0) * v;
           }
         }
         const ix = invDx[p] ?? 1;

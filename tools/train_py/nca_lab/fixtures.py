@@ -1,5 +1,6 @@
 """Golden fixtures for the TypeScript engines (tests/fixtures/README.md): the tableaux, noise test
-vectors, and PyTorch states after k steps of every solver at several dt and grid spacings."""
+vectors, and PyTorch states after k steps of every solver at several dt and grid spacings, for
+the default Laplacian split (golden/) and, at dx != dy where it differs, the noise-nca one."""
 
 from __future__ import annotations
 
@@ -20,12 +21,19 @@ GOLDEN_STEPS = 8
 GOLDEN_DTS = (1.0, 0.5, 0.1)
 PCG_INPUTS = [0, 1, 2, 3, 255, 256, 12345, 2**31 - 1, 2**31, 2**32 - 2, 2**32 - 1, 747796405, 2891336453]
 NOISE_CASES = [(0, 4, 5, 12, 1.0), (2**32 - 1, 3, 7, 3, 0.37), (42, 16, 16, 12, 1.0), (123456789, 9, 11, 16, 2.5)]
+# (solver, dt, dx, dy) with dx != dy, where the Laplacian splits differ; "map" is a per-pixel map.
+ANISOTROPIC = [("euler", 0.5, 1.0, 2.0), ("rk4", 0.5, 1.5, 0.75), ("heun", 0.5, "map", "map"), ("rk4", 1.0, "map", "map")]
+# folder -> (Laplacian split, cases): one model per split, same weights.
+GOLDEN_SETS = {
+    "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC),
+    "golden-noise-nca": ("noise-nca", ANISOTROPIC),
+}
 
 
-def golden_model() -> NoiseNCA:
+def golden_model(laplacian_split: str = "separable") -> NoiseNCA:
     """Deterministic non-zero weights: a zero W2 (the trained init) would make every step trivial."""
     gen = torch.Generator().manual_seed(20240607)
-    model = NoiseNCA(NCAConfig(12, 96, 1.0))
+    model = NoiseNCA(NCAConfig(12, 96, 1.0, laplacian_split))
     with torch.no_grad():
         model.w1.weight.copy_(torch.randn(model.w1.weight.shape, generator=gen) * 0.05)
         model.w1.bias.copy_(torch.randn(model.w1.bias.shape, generator=gen) * 0.02)
@@ -39,10 +47,8 @@ def _spacing_map(scale: float, phase: float) -> torch.Tensor:
     return (scale * (1.0 + 0.25 * torch.sin(2 * np.pi * x / GOLDEN_WIDTH + phase) * torch.cos(2 * np.pi * y / GOLDEN_HEIGHT)))[None, None]
 
 
-def golden_cases(model: NoiseNCA, initial: torch.Tensor) -> list[dict]:
+def golden_cases(model: NoiseNCA, initial: torch.Tensor, settings: list[tuple]) -> list[dict]:
     cases = []
-    settings = [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS]
-    settings += [("euler", 0.5, 1.0, 2.0), ("rk4", 0.5, 1.5, 0.75), ("heun", 0.5, "map", "map"), ("rk4", 1.0, "map", "map")]
     for solver, dt, dx, dy in settings:
         dx_t = _spacing_map(1.0, 0.0) if dx == "map" else dx
         dy_t = _spacing_map(1.5, 1.0) if dy == "map" else dy
@@ -55,7 +61,7 @@ def golden_cases(model: NoiseNCA, initial: torch.Tensor) -> list[dict]:
 
 def write_fixtures(out: str | Path) -> list[Path]:
     out = Path(out)
-    (out / "golden").mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     written = []
 
     tableaux = {"version": 1, "tableaux": {name: t.to_json() for name, t in TABLEAUX.items()}}
@@ -68,8 +74,15 @@ def write_fixtures(out: str | Path) -> list[Path]:
     ]
     written.append(_write(out / "noise_vectors.json", {"version": 1, "pcg": pcg, "states": states}))
 
-    model = golden_model()
-    export_model_folder(model, out / "golden", {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}, name="golden")
+    for folder, (split, settings) in GOLDEN_SETS.items():
+        written += _write_golden(out / folder, golden_model(split), settings)
+    return written
+
+
+def _write_golden(folder: Path, model: NoiseNCA, settings: list[tuple]) -> list[Path]:
+    """model.json, field.onnx and golden.json (the states after each setting) in folder."""
+    training = {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}
+    export_model_folder(model, folder, training, name=folder.name)
     initial = model.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
     with torch.no_grad():
         field = model.field(initial).contiguous()
@@ -82,10 +95,9 @@ def write_fixtures(out: str | Path) -> list[Path]:
         "noise_level": model.config.noise_level,
         "initial": encode_f32(initial[0]),
         "field": encode_f32(field[0]),
-        "cases": golden_cases(model, initial),
+        "cases": golden_cases(model, initial, settings),
     }
-    written.append(_write(out / "golden" / "golden.json", golden))
-    return written + [out / "golden" / "model.json", out / "golden" / "field.onnx"]
+    return [_write(folder / "golden.json", golden), folder / "model.json", folder / "field.onnx"]
 
 
 def _write(path: Path, doc: dict) -> Path:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import numpy as np
 import torch
 
 from .images import save_rgb
-from .model import FILTER_NAMES, NCAConfig, NoiseNCA
+from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA
 
 FORMAT_NAME = "noise-nca"
 FORMAT_VERSION = 1
@@ -43,6 +44,16 @@ def decode_f32(data: str, shape: list[int], name: str) -> np.ndarray:
     return arr
 
 
+def with_laplacian_split(model: NoiseNCA, split: str) -> NoiseNCA:
+    """The same weights under another Laplacian split: the split is no parameter, so any model takes
+    either (it matters only at dx != dy); nca-export --laplacian-split records an import's."""
+    if split == model.config.laplacian_split:
+        return model
+    out = NoiseNCA(replace(model.config, laplacian_split=split)).to(model.w1.weight.device)
+    out.load_state_dict(model.state_dict())
+    return out
+
+
 def model_document(model: NoiseNCA, name: str, training: dict, files: dict | None = None) -> dict:
     cfg = model.config
     c, h = cfg.channels, cfg.hidden
@@ -53,6 +64,7 @@ def model_document(model: NoiseNCA, name: str, training: dict, files: dict | Non
         "channels": c,
         "hidden": h,
         "filters": list(FILTER_NAMES),
+        "laplacian_split": cfg.laplacian_split,
         "noise_level": cfg.noise_level,
         "weights": {
             "encoding": ENCODING,
@@ -113,6 +125,10 @@ def load_model_document(doc: dict) -> tuple[NoiseNCA, dict]:
         raise ModelFormatError(f"hidden must be in [1, 1024], got {h}")
     if doc.get("filters") != list(FILTER_NAMES):
         raise ModelFormatError(f"filters must be {list(FILTER_NAMES)}, got {doc.get('filters')!r}")
+    # Optional: files written before the field existed use our split.
+    split = doc.get("laplacian_split", "separable")
+    if split not in LAPLACIAN_SPLITS:
+        raise ModelFormatError(f"laplacian_split must be one of {list(LAPLACIAN_SPLITS)}, got {split!r}")
     noise = float(_require(doc, "noise_level", (int, float)))
     if not (math.isfinite(noise) and 0 < noise <= 100):
         raise ModelFormatError(f"noise_level must be in (0, 100], got {noise}")
@@ -125,7 +141,7 @@ def load_model_document(doc: dict) -> tuple[NoiseNCA, dict]:
         if entry.get("shape") != shape:
             raise ModelFormatError(f"weights.{key}.shape must be {shape}, got {entry.get('shape')!r}")
         arrays[key] = torch.from_numpy(decode_f32(str(_require(entry, "data", str, f"weights.{key}.")), shape, key).copy())
-    model = NoiseNCA(NCAConfig(c, h, noise))
+    model = NoiseNCA(NCAConfig(c, h, noise, split))
     with torch.no_grad():
         model.w1.weight.copy_(arrays["w1"].view(h, 4 * c, 1, 1))
         model.w1.bias.copy_(arrays["b1"])

@@ -11,7 +11,7 @@ import torch
 
 from nca_lab.checkpoint_import import CheckpointError, load_any_model, model_from_state_dict
 from nca_lab.manifest import update_manifest
-from nca_lab.model_format import ModelFormatError, load_model_document, load_model_file, model_document
+from nca_lab.model_format import ModelFormatError, load_model_document, load_model_file, model_document, with_laplacian_split
 from nca_lab.onnx_field import write_field_onnx
 from conftest import REPO, active_model
 
@@ -22,6 +22,16 @@ def test_model_json_round_trip(tmp_path):
     back, meta = load_model_document(json.loads(json.dumps(doc)))
     assert meta["solver"] == "rk4"
     assert all(torch.equal(a, b) for a, b in zip(m.state_dict().values(), back.state_dict().values()))
+
+
+def test_laplacian_split_round_trips_and_defaults_to_separable():
+    m = with_laplacian_split(active_model(), "noise-nca")
+    doc = json.loads(json.dumps(model_document(m, "x", {})))
+    assert doc["laplacian_split"] == "noise-nca"
+    assert load_model_document(doc)[0].config.laplacian_split == "noise-nca"
+    del doc["laplacian_split"]  # files written before the field existed
+    assert load_model_document(doc)[0].config.laplacian_split == "separable"
+    assert model_document(active_model(), "x", {})["laplacian_split"] == "separable"
 
 
 @pytest.mark.parametrize(
@@ -37,6 +47,8 @@ def test_model_json_round_trip(tmp_path):
         (lambda d: d["weights"]["b1"].update(data=base64.b64encode(np.full(96, np.nan, "<f4").tobytes()).decode()), "non-finite"),
         (lambda d: d.pop("noise_level"), "noise_level is missing"),
         (lambda d: d["weights"].update(encoding="float16"), "weights.encoding"),
+        (lambda d: d.update(laplacian_split="official"), "laplacian_split must be one of"),
+        (lambda d: d.update(laplacian_split=None), "laplacian_split must be one of"),
     ],
 )
 def test_bad_model_documents_name_the_field(mutate, match):
@@ -53,9 +65,9 @@ def test_malformed_model_file(tmp_path):
         load_model_file(p)
 
 
-@pytest.mark.parametrize("spacing", ["unit", "scalar", "map", "map_and_scalar"])
-def test_onnx_field_matches_pytorch(tmp_path, spacing):
-    m = active_model()
+@pytest.mark.parametrize("spacing,split", [("unit", "separable"), ("scalar", "separable"), ("map", "separable"), ("map_and_scalar", "separable"), ("scalar", "noise-nca"), ("map", "noise-nca")])
+def test_onnx_field_matches_pytorch(tmp_path, spacing, split):
+    m = with_laplacian_split(active_model(), split)
     write_field_onnx(m, tmp_path / "f.onnx")
     sess = ort.InferenceSession(str(tmp_path / "f.onnx"))
     s = m.seed(11, 2, 20, 28)
@@ -113,10 +125,12 @@ def test_export_and_eval_commands_take_a_noise_nca_checkpoint(tmp_path, textures
     ckpt = tmp_path / "official.pth"
     torch.save(official_state_dict(), ckpt)
     out = tmp_path / "models" / "bubbly-import"
-    r = _run("export", str(ckpt), "--out", str(out), "--noise-level", "1.0", "--texture", str(textures_dir / "bubbly_0101.jpg"), "--manifest", str(tmp_path / "models/manifest.json"))
+    r = _run("export", str(ckpt), "--out", str(out), "--noise-level", "1.0", "--texture", str(textures_dir / "bubbly_0101.jpg"), "--manifest", str(tmp_path / "models/manifest.json"),
+             "--laplacian-split", "noise-nca")
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "model.json").read_text())
     assert doc["training"]["source"] == "import" and doc["training"]["texture"] == "bubbly_0101.jpg"
+    assert doc["laplacian_split"] == "noise-nca" and load_model_file(out)[0].config.laplacian_split == "noise-nca"
     manifest = json.loads((tmp_path / "models/manifest.json").read_text())
     assert manifest["models"][0] == {**manifest["models"][0], "id": "bubbly-import", "path": "bubbly-import/model.json", "thumbnail": "bubbly-import/target.png"}
     r = _run("evaluate", str(ckpt), "--noise-level", "1.0", "--texture", "bubbly_0101.jpg", "--textures-dir", str(textures_dir), "--out", str(tmp_path / "ev"),
@@ -144,8 +158,10 @@ def test_committed_fixtures_are_what_the_generator_writes(tmp_path):
     write_fixtures(tmp_path)
     for rel in ("tableaux.json", "noise_vectors.json"):
         assert json.loads((tmp_path / rel).read_text()) == json.loads((REPO / "tests/fixtures" / rel).read_text()), rel
-    new, old = (json.loads((d / "golden/golden.json").read_text()) for d in (tmp_path, REPO / "tests/fixtures"))
-    assert new["initial"] == old["initial"] and len(new["cases"]) == len(old["cases"])
-    for a, b in zip(new["cases"], old["cases"]):
-        x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
-        assert (a["solver"], a["dt"]) == (b["solver"], b["dt"]) and np.abs(x - y).max() < 1e-5
+    for folder, split in (("golden", "separable"), ("golden-noise-nca", "noise-nca")):
+        assert json.loads((REPO / "tests/fixtures" / folder / "model.json").read_text())["laplacian_split"] == split
+        new, old = (json.loads((d / folder / "golden.json").read_text()) for d in (tmp_path, REPO / "tests/fixtures"))
+        assert new["initial"] == old["initial"] and len(new["cases"]) == len(old["cases"])
+        for a, b in zip(new["cases"], old["cases"]):
+            x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
+            assert (a["solver"], a["dt"], a["dx"], a["dy"]) == (b["solver"], b["dt"], b["dx"], b["dy"]) and np.abs(x - y).max() < 1e-5

@@ -2,7 +2,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from nca_lab.model import NoiseNCA, perception_stencils
+from nca_lab.model import LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, perception_stencils
 from conftest import active_model
 
 
@@ -58,6 +58,32 @@ def test_anisotropic_laplacian_split():
     s[0, 0] = xs[None, :] ** 2
     p = m.perceive(s, dx=0.5, dy=3.0)
     assert torch.allclose(p[0, 3, 2:6, 2:6], torch.full((4, 4), 4 * 2.0 / 0.5**2))
+
+
+@pytest.mark.parametrize("dx,dy", [(1.0, 1.0), (1.7, 1.7), (1.0, 2.0), (1.5, 0.75), ("map", "map")])
+def test_laplacian_splits_agree_at_dx_equal_dy_and_differ_otherwise(dx, dy):
+    assert LAPLACIAN_SPLITS == ("separable", "noise-nca")
+    s = active_model().seed(3, 1, 10, 12)
+    y = torch.arange(10.0)[:, None]
+    maps = {"dx": 1.0 + 0.5 * torch.sin(y + torch.arange(12.0)), "dy": 1.2 + 0.3 * torch.cos(y)}  # [10, 12], dx != dy
+    spacing = {k: maps[k] if v == "map" else v for k, v in (("dx", dx), ("dy", dy))}
+    sep, nn = (NoiseNCA(NCAConfig(laplacian_split=split)).perceive(s, **spacing).view(1, 12, 4, 10, 12) for split in LAPLACIAN_SPLITS)
+    assert torch.equal(sep[:, :, :3], nn[:, :, :3])  # id and Sobel features do not depend on the split
+    gap = (sep[:, :, 3] - nn[:, :, 3]).abs().max()
+    assert gap < 1e-5 if dx == dy != "map" else gap > 0.1
+
+
+def test_noise_nca_split_is_the_official_one_and_ours_is_blind_across():
+    # s = y^2: curvature along y only. Our lap_x sees none of it; the official lap_x a quarter.
+    s = torch.zeros(1, 12, 8, 8)
+    s[0, 0] = torch.arange(8.0)[:, None] ** 2
+    official = torch.tensor([[0.5, 0.0, 0.5], [2.0, -6.0, 2.0], [0.5, 0.0, 0.5]])
+    lap = lambda split, dx, dy: NoiseNCA(NCAConfig(laplacian_split=split)).perceive(s, dx=dx, dy=dy)[0, 3, 2:6, 2:6]  # noqa: E731
+    assert torch.equal(perception_stencils(2.0, 0.5, "noise-nca")[3], official / 4 + official.T * 4)
+    assert torch.allclose(lap("separable", 0.5, 3.0), torch.full((4, 4), 4 * 2.0 / 3.0**2), atol=1e-4)
+    assert torch.allclose(lap("noise-nca", 0.5, 3.0), torch.full((4, 4), 2.0 / 0.5**2 + 6.0 / 3.0**2), atol=1e-4)
+    with pytest.raises(ValueError, match="laplacian_split"):
+        NCAConfig(laplacian_split="official")
 
 
 @pytest.mark.parametrize("dx,dy", [(1.0, 1.0), (0.5, 2.0)])

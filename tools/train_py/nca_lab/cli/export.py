@@ -9,7 +9,8 @@ from pathlib import Path
 from ..checkpoint_import import load_any_model
 from ..images import load_target
 from ..manifest import update_manifest
-from ..model_format import export_model_folder
+from ..model import LAPLACIAN_SPLITS
+from ..model_format import export_model_folder, with_laplacian_split
 from .common import run_cli
 
 
@@ -20,6 +21,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-level", type=float, default=None, help="seed noise level; required for Noise-NCA checkpoints")
     p.add_argument("--texture", default=None, help="target image: its thumbnail is bundled, its name recorded")
     p.add_argument("--textures-dir", default="../shared/textures", help="where to find the texture named in the metadata")
+    p.add_argument(
+        "--laplacian-split",
+        choices=LAPLACIAN_SPLITS,
+        default=None,
+        help="Laplacian split to record (matters only at dx != dy): noise-nca runs an official model as its own code "
+        "does; default: the source's, separable for checkpoints (docs/model-format.md)",
+    )
     p.add_argument("--solver", default=None, help="training solver to record (for imported checkpoints; default: euler)")
     p.add_argument("--name", default=None, help="display name (default: the output folder's name)")
     p.add_argument("--manifest", default=None, help="also add the model to this manifest.json")
@@ -29,6 +37,8 @@ def parser() -> argparse.ArgumentParser:
 def _main() -> None:
     args = parser().parse_args()
     model, meta = load_any_model(args.model, args.noise_level)
+    if args.laplacian_split:
+        model = with_laplacian_split(model, args.laplacian_split)
     if args.solver:
         meta["solver"] = args.solver
     image = Path(args.texture) if args.texture else (Path(args.textures_dir) / meta["texture"] if meta.get("texture") else None)
