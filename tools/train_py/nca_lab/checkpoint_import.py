@@ -1,21 +1,65 @@
 """Loading models from any of the files people have: our model folders / model.json, our training
-checkpoints, and Noise-NCA PyTorch checkpoints (state dicts with w1.weight, w1.bias, w2.weight,
-as the official Noise-NCA code saves them)."""
+checkpoints, Noise-NCA state dicts (w1.weight, w1.bias, w2.weight and, in the official
+weights.pt files, a one-element noise_level) and the seed paper notebook's whole-module files.
+
+No file's code ever runs: .pt files go through safe_load (torch.load with weights_only=True)
+or, for whole-module files, pickled_module's restricted unpickler. Imported files do not record
+how they were trained, so their training solver comes from a flag, a file-name pattern, or
+defaults to euler with ``solver_source: "default"`` in the metadata (docs/model-format.md).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import math
+import re
+import string
 from pathlib import Path
 
 import torch
 
 from .model import FEATURES_PER_CHANNEL, NCAConfig, NoiseNCA
 from .model_format import ModelFormatError, load_model_file
+from .pickled_module import NOTEBOOK_CLASS, read_pickled_module
+from .safe_load import CheckpointError, UnsafeCheckpointError, load_checkpoint, map_device
+from .solvers import TABLEAUX
 
 REQUIRED_KEYS = ("w1.weight", "w1.bias", "w2.weight")
 
+# Placeholders of a --solver-pattern. {solver} stops at "_" and "-" so "{solver}_{index}" splits.
+_FIELD_REGEX = {"solver": r"[A-Za-z0-9]+", "index": r"\d+"}
+_OTHER_FIELD = r".+?"
 
-class CheckpointError(ValueError):
-    pass
+
+def _pattern_regex(pattern: str) -> re.Pattern:
+    parts, seen = [], set()
+    try:
+        parsed = list(string.Formatter().parse(pattern))
+    except ValueError as e:
+        raise CheckpointError(f"bad --solver-pattern {pattern!r}: {e}") from None
+    for literal, field, spec, conversion in parsed:
+        parts.append(re.escape(literal))
+        if field is None:
+            continue
+        if not field.isidentifier() or spec or conversion or field in seen:
+            raise CheckpointError(f"bad --solver-pattern {pattern!r}: placeholders are plain distinct names like {{solver}} and {{index}}")
+        seen.add(field)
+        parts.append(f"(?P<{field}>{_FIELD_REGEX.get(field, _OTHER_FIELD)})")
+    if "solver" not in seen:
+        raise CheckpointError(f"bad --solver-pattern {pattern!r}: it must contain {{solver}}")
+    return re.compile("".join(parts))
+
+
+def solver_from_name(pattern: str, stem: str) -> str:
+    """The training solver named by a file stem under a pattern: ("{solver}_{index}", "rk4_3") -> "rk4"."""
+    m = _pattern_regex(pattern).fullmatch(stem)
+    if m is None:
+        raise CheckpointError(f"file name {stem!r} does not match --solver-pattern {pattern!r}")
+    name = m.group("solver")
+    if name not in TABLEAUX:
+        raise CheckpointError(f"file name {stem!r} names solver {name!r} (by --solver-pattern {pattern!r}), which is unknown; choose one of {', '.join(TABLEAUX)}")
+    return name
 
 
 def model_from_state_dict(state: dict, noise_level: float) -> NoiseNCA:
@@ -23,7 +67,7 @@ def model_from_state_dict(state: dict, noise_level: float) -> NoiseNCA:
     missing = [k for k in REQUIRED_KEYS if k not in state]
     if missing:
         raise CheckpointError(f"checkpoint lacks {', '.join(missing)} (has {', '.join(sorted(state)[:8])})")
-    w1, b1, w2 = (torch.as_tensor(state[k]).float() for k in REQUIRED_KEYS)
+    w1, b1, w2 = (torch.as_tensor(state[k]).detach().float().cpu() for k in REQUIRED_KEYS)
     if w1.dim() == 2:  # accept Linear-shaped weights too
         w1 = w1[:, :, None, None]
     if w2.dim() == 2:
@@ -44,35 +88,116 @@ def model_from_state_dict(state: dict, noise_level: float) -> NoiseNCA:
     return model
 
 
-def load_any_model(path: str | Path, noise_level: float | None = None) -> tuple[NoiseNCA, dict]:
-    """(model, training metadata) from a model folder, model.json, our checkpoint.pt or a Noise-NCA .pt/.pth."""
+def _recorded_noise_level(state: dict, p: Path) -> float | None:
+    """The noise_level an official weights.pt carries (a one-element tensor), if any."""
+    value = state.get("noise_level")
+    if value is None:
+        return None
+    t = torch.as_tensor(value)
+    if t.numel() != 1 or not math.isfinite(level := float(t.reshape(()))) or not 0 < level <= 100:
+        raise CheckpointError(f"{p}: noise_level must be one finite number in (0, 100], got {t.tolist()}")
+    return level
+
+
+# nca-eval's flags reach load_any_model through this until EvalConfig carries them (see cli/evaluate.py).
+_SOLVER_DEFAULTS: contextvars.ContextVar[tuple[str | None, str | None]] = contextvars.ContextVar("solver_defaults", default=(None, None))
+
+
+@contextlib.contextmanager
+def import_solver_defaults(solver: str | None, solver_pattern: str | None):
+    """Inside the block, load_any_model calls that pass neither use these."""
+    token = _SOLVER_DEFAULTS.set((solver, solver_pattern))
+    try:
+        yield
+    finally:
+        _SOLVER_DEFAULTS.reset(token)
+
+
+def _import_solver(stem: str, solver: str | None, solver_pattern: str | None) -> tuple[str, str]:
+    """(solver, where it came from) for a file that does not record its training solver."""
+    if solver is not None:
+        if solver not in TABLEAUX:
+            raise CheckpointError(f"unknown solver {solver!r}; choose one of {', '.join(TABLEAUX)}")
+        return solver, "flag"
+    if solver_pattern is not None:
+        return solver_from_name(solver_pattern, stem), "file name"
+    return "euler", "default"
+
+
+def _read_pt(p: Path, device: torch.device) -> tuple[object, str]:
+    """(the loaded object, which format it was): the weights-only load first; files it refuses for
+    naming the notebook's class go to the restricted unpickler, which refuses anything else."""
+    try:
+        return load_checkpoint(p, device), "state dict"
+    except UnsafeCheckpointError as e:
+        if NOTEBOOK_CLASS not in e.refused:
+            raise
+    return read_pickled_module(p, device), "whole module"
+
+
+def _recorded_solver(meta: dict, solver: str | None, solver_pattern: str | None, p: Path) -> dict:
+    """The metadata of a file that records its training solver, which it keeps: a flag saying
+    otherwise would mislabel the model. An import exported unlabelled (solver_source "default")
+    records none, so the flag or pattern (against the folder's name) labels it now."""
+    if meta.get("solver_source") == "default":
+        folder = p.parent if p.suffix == ".json" else p
+        train_solver, source = _import_solver(folder.name, solver, solver_pattern)
+        return {**meta, "solver": train_solver, "solver_source": source}
+    recorded = meta.get("solver")
+    if solver is not None and recorded is not None and solver != recorded:
+        raise CheckpointError(f"{p} records training solver {recorded!r}; --solver {solver!r} contradicts it")
+    return meta
+
+
+def load_any_model(
+    path: str | Path, noise_level: float | None = None, *, solver: str | None = None, solver_pattern: str | None = None, device: str | torch.device = "cpu"
+) -> tuple[NoiseNCA, dict]:
+    """(model on `device`, training metadata) from a model folder, model.json, our checkpoint.pt, a
+    Noise-NCA state dict or a whole-module file.
+
+    noise_level overrides the one an official weights.pt carries and is required for state dicts
+    without one. solver / solver_pattern give an imported file's training solver; files that
+    record theirs keep it, and a `solver` that contradicts it is an error.
+    """
     p = Path(path)
+    dev = map_device(device)
+    if solver is None and solver_pattern is None:
+        solver, solver_pattern = _SOLVER_DEFAULTS.get()
     if p.is_dir() or p.suffix == ".json":
-        return load_model_file(p)
+        model, meta = load_model_file(p)
+        return model.to(dev), _recorded_solver(meta, solver, solver_pattern, p)
     if not p.is_file():
         raise CheckpointError(f"model path {p} does not exist")
-    try:
-        raw = torch.load(p, map_location="cpu", weights_only=False)
-    except Exception as e:  # torch raises many types for a corrupt file; all mean "unreadable"
-        raise CheckpointError(f"{p} is not a readable PyTorch checkpoint: {e}") from None
+    raw, fmt = _read_pt(p, dev)
     if isinstance(raw, dict) and "config" in raw and "model" in raw:  # our training checkpoint
         from .train import TrainConfig, training_metadata
 
         cfg = TrainConfig.from_dict(raw["config"])
         model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
         model.load_state_dict(raw["model"])
-        return model, training_metadata(cfg, raw["texture_losses"], raw["seconds"], raw.get("exact_resume", True))
-    if isinstance(raw, torch.nn.Module):
-        raw = raw.state_dict()
-    if isinstance(raw, dict) and "state_dict" in raw and isinstance(raw["state_dict"], dict):
+        meta = training_metadata(cfg, raw["texture_losses"], raw["seconds"], raw.get("exact_resume", True))
+        return model.to(dev), _recorded_solver(meta, solver, solver_pattern, p)
+    if isinstance(raw, dict) and isinstance(raw.get("state_dict"), dict):
         raw = raw["state_dict"]
     if not isinstance(raw, dict):
         raise CheckpointError(f"{p} holds a {type(raw).__name__}, not a state dict")
-    if noise_level is None:
-        raise CheckpointError(f"{p} is a Noise-NCA checkpoint, which does not record its noise level: pass --noise-level")
-    model = model_from_state_dict(raw, noise_level)
-    meta = {"source": "import", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None, "checkpoint": p.name}
-    return model, meta
+    level = noise_level if noise_level is not None else _recorded_noise_level(raw, p)
+    if level is None:
+        raise CheckpointError(f"{p} is a Noise-NCA checkpoint without a noise_level entry: pass --noise-level")
+    model = model_from_state_dict(raw, level)
+    train_solver, source = _import_solver(p.stem, solver, solver_pattern)
+    meta = {
+        "source": "import",
+        "format": fmt,
+        "texture": None,
+        "solver": train_solver,
+        "solver_source": source,  # flag, file name, or default (an unlabelled import)
+        "dt": 1.0,
+        "iterations": None,
+        "final_loss": None,
+        "checkpoint": p.name,
+    }
+    return model.to(dev), meta
 
 
-__all__ = ["CheckpointError", "ModelFormatError", "load_any_model", "model_from_state_dict"]
+__all__ = ["CheckpointError", "ModelFormatError", "import_solver_defaults", "load_any_model", "model_from_state_dict", "solver_from_name"]

@@ -24,6 +24,7 @@ from tqdm import tqdm
 from .images import load_target
 from .loss import TextureLoss, overflow_loss
 from .model import NCAConfig, NoiseNCA, to_rgb
+from .safe_load import load_checkpoint
 from .solvers import get_tableau
 from .threads import configure_threads
 
@@ -154,7 +155,7 @@ def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
     if resume:
         if not ckpt.exists():
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
-        state = torch.load(ckpt, weights_only=False)
+        state = load_checkpoint(ckpt)  # weights only: a checkpoint's code never runs
         saved = TrainConfig.from_dict(state["config"])
         free = {"iterations": 0, "progress": True, "export": True}  # what a resumed run may change
         if asdict(saved) | free != asdict(cfg) | free:
