@@ -10,8 +10,6 @@ defaults to euler with ``solver_source: "default"`` in the metadata (docs/model-
 
 from __future__ import annotations
 
-import contextlib
-import contextvars
 import math
 import re
 import string
@@ -99,20 +97,6 @@ def _recorded_noise_level(state: dict, p: Path) -> float | None:
     return level
 
 
-# nca-eval's flags reach load_any_model through this until EvalConfig carries them (see cli/evaluate.py).
-_SOLVER_DEFAULTS: contextvars.ContextVar[tuple[str | None, str | None]] = contextvars.ContextVar("solver_defaults", default=(None, None))
-
-
-@contextlib.contextmanager
-def import_solver_defaults(solver: str | None, solver_pattern: str | None):
-    """Inside the block, load_any_model calls that pass neither use these."""
-    token = _SOLVER_DEFAULTS.set((solver, solver_pattern))
-    try:
-        yield
-    finally:
-        _SOLVER_DEFAULTS.reset(token)
-
-
 def _import_solver(stem: str, solver: str | None, solver_pattern: str | None) -> tuple[str, str]:
     """(solver, where it came from) for a file that does not record its training solver."""
     if solver is not None:
@@ -161,8 +145,6 @@ def load_any_model(
     """
     p = Path(path)
     dev = map_device(device)
-    if solver is None and solver_pattern is None:
-        solver, solver_pattern = _SOLVER_DEFAULTS.get()
     if p.is_dir() or p.suffix == ".json":
         model, meta = load_model_file(p)
         return model.to(dev), _recorded_solver(meta, solver, solver_pattern, p)
@@ -200,4 +182,4 @@ def load_any_model(
     return model.to(dev), meta
 
 
-__all__ = ["CheckpointError", "ModelFormatError", "import_solver_defaults", "load_any_model", "model_from_state_dict", "solver_from_name"]
+__all__ = ["CheckpointError", "ModelFormatError", "load_any_model", "model_from_state_dict", "solver_from_name"]

@@ -23,8 +23,11 @@ from .checkpoint_import import load_any_model
 from .images import load_target, save_rgb
 from .loss import TextureLoss
 from .model import NoiseNCA, to_display_rgb, to_rgb
+from .device import resolve_device
 from .solvers import get_tableau
+from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
+from .vgg import VGGFeatures
 
 DEFAULT_DIVERGENCE_BOUND = 10.0
 
@@ -45,7 +48,12 @@ class EvalConfig:
     divergence_bound: float = DEFAULT_DIVERGENCE_BOUND  # |s| above this counts as diverged
     noise_level: float | None = None  # for Noise-NCA checkpoints, which do not record it
     texture: str | None = None  # target for models whose metadata names none (imported checkpoints)
+    train_solver: str | None = None  # training solver of imported checkpoints (files that record theirs keep it)
+    solver_pattern: str | None = None  # imports' training solver from their file names, e.g. {solver}_{index}
     progress: bool = True
+    device: str = "auto"  # auto (CUDA when present), cpu or cuda
+    field_impl: str = "auto"  # the field's implementation: fast (hand-written, CPU), autograd (GPU), auto
+    batch_cells: int = 4_000_000  # models run together until models x runs x size^2 reaches this (memory)
 
 
 @dataclass
@@ -65,42 +73,76 @@ def _check(cfg: EvalConfig) -> None:
         raise ValueError(f"every dt must be positive, got {cfg.dts}")
     if not 0 < cfg.window <= cfg.horizon:
         raise ValueError(f"need 0 < window <= horizon, got window {cfg.window}, horizon {cfg.horizon}")
+    if cfg.field_impl not in FIELD_IMPLS:
+        raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
+    if cfg.batch_cells < 1:
+        raise ValueError(f"batch_cells must be at least 1, got {cfg.batch_cells}")
+    resolve_device(cfg.device)
     if cfg.runs < 1 or cfg.size < 16:
         raise ValueError(f"need runs >= 1 and size >= 16, got {cfg.runs}, {cfg.size}")
 
 
 @torch.no_grad()
-def run_point(model: NoiseNCA, loss_fn: TextureLoss, solver: str, dt: float, cfg: EvalConfig) -> PointResult:
-    """One (model, test solver, dt) point: cfg.runs runs batched."""
+def run_points(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, dt: float, cfg: EvalConfig) -> list[PointResult]:
+    """One (test solver, dt) point for K models at once: cfg.runs runs of each, one batched
+    rollout ([K*runs, C, H, W], model-major), each model scored against its own target with its
+    own generator, so every model's result is the one it gets evaluated alone."""
     tableau = get_tableau(solver)
+    k_models, runs = len(stack), cfg.runs
     steps = max(1, round(cfg.horizon / dt))
     window_start = max(0, round((cfg.horizon - cfg.window) / dt))
     sample_every = max(1, round(cfg.loss_every / dt))
-    x = model.seed(cfg.seed, cfg.runs, cfg.size, cfg.size).contiguous(memory_format=torch.channels_last)
-    alive = torch.ones(cfg.runs, dtype=torch.bool)
-    diverged_time: list[float | None] = [None] * cfg.runs
-    max_abs = torch.zeros(cfg.runs)
-    totals, counts = torch.zeros(cfg.runs), 0
-    gen = torch.Generator().manual_seed(cfg.seed)  # the loss's feature sampling, reproducible
+    x = torch.cat([m.seed(cfg.seed, runs, cfg.size, cfg.size) for m in stack.models]).contiguous(memory_format=torch.channels_last)
+    n = k_models * runs
+    alive = torch.ones(n, dtype=torch.bool, device=x.device)
+    diverged_step = torch.zeros(n, dtype=torch.long, device=x.device)  # 0 while alive
+    max_abs = torch.zeros(n, device=x.device)
+    totals, counts = torch.zeros(n, device=x.device), 0
+    gens = [torch.Generator().manual_seed(cfg.seed) for _ in range(k_models)]  # the loss's feature sampling, reproducible
     for step in range(1, steps + 1):
-        x = model.step(x, tableau, dt)
+        x = stack.step(x, tableau, dt)
         peak = x.abs().amax(dim=(1, 2, 3))
         bad = alive & ~(peak <= cfg.divergence_bound)  # ~(<=) also catches NaN
-        if bad.any():
-            for r in bad.nonzero().flatten().tolist():
-                diverged_time[r] = step * dt
-            alive &= ~bad
-            x[bad] = 0.0  # park diverged runs so inf/NaN arithmetic does not slow the batch
+        diverged_step = torch.where(bad, step, diverged_step)
+        alive &= ~bad
+        # Park diverged runs at zero so inf/NaN arithmetic does not slow the batch (no host sync).
+        x = torch.where(bad.view(-1, 1, 1, 1), 0.0, x)
         max_abs = torch.where(alive, torch.maximum(max_abs, peak), max_abs)
         if step > window_start and (step - window_start) % sample_every == 0:
-            totals += loss_fn(to_rgb(x), gen)
+            totals += _scores(x, alive, loss_fns, gens, runs)
             counts += 1
         if not alive.any():
             break
     if counts == 0:  # a horizon shorter than one sample interval: score the final state
-        totals, counts = loss_fn(to_rgb(x), gen), 1
-    scores = torch.where(alive, totals / counts, torch.full_like(totals, float("nan")))
-    return PointResult(scores.tolist(), diverged_time, max_abs.tolist(), to_display_rgb(x[:1])[0].contiguous())
+        totals, counts = _scores(x, alive, loss_fns, gens, runs), 1
+    scores = torch.where(alive, totals / counts, torch.full_like(totals, float("nan"))).cpu()
+    times = [s * dt if s > 0 else None for s in diverged_step.tolist()]
+    peaks = max_abs.cpu().tolist()
+    rgb = to_display_rgb(x[::runs]).cpu()  # run 0 of every model
+    return [
+        PointResult(scores[k * runs : (k + 1) * runs].tolist(), times[k * runs : (k + 1) * runs], peaks[k * runs : (k + 1) * runs], rgb[k].contiguous())
+        for k in range(k_models)
+    ]
+
+
+def _scores(x: torch.Tensor, alive: torch.Tensor, loss_fns: list[TextureLoss], gens: list[torch.Generator], runs: int) -> torch.Tensor:
+    """Every run's loss against its model's target, from one VGG pass over the models that still
+    have a live run (a model whose runs all diverged is not scored, as it is not when alone)."""
+    live = alive.view(-1, runs).any(dim=1).nonzero().flatten().tolist()
+    out = torch.zeros(x.shape[0], device=x.device)
+    if not live:
+        return out
+    states = x if len(live) * runs == x.shape[0] else x.view(-1, runs, *x.shape[1:])[live].flatten(0, 1)
+    feats = loss_fns[0].vgg(to_rgb(states))
+    for i, k in enumerate(live):
+        part = slice(i * runs, (i + 1) * runs)
+        out[k * runs : (k + 1) * runs] = loss_fns[k].score([f[part] for f in feats], gens[k])
+    return out
+
+
+def run_point(model: NoiseNCA, loss_fn: TextureLoss, solver: str, dt: float, cfg: EvalConfig) -> PointResult:
+    """One (model, test solver, dt) point: cfg.runs runs batched."""
+    return run_points(ModelStack([model], cfg.field_impl), [loss_fn], solver, dt, cfg)[0]
 
 
 def model_label(path: str) -> str:
@@ -121,53 +163,92 @@ def resolve_target(meta: dict, cfg: EvalConfig, model_path: str) -> Path:
     return candidate if candidate.is_file() else Path(cfg.textures_dir) / candidate.name
 
 
+@dataclass
+class _Loaded:
+    path: str  # as given in cfg.models
+    label: str
+    model: NoiseNCA
+    meta: dict
+    target_path: Path
+    partial: Path
+
+
+def _cache_settings(cfg: EvalConfig, device: torch.device) -> dict:
+    """Every setting that can change a result (the batching and the field's implementation cannot)."""
+    skip = ("models", "out", "progress", "batch_cells", "field_impl", "device")
+    return {**{k: v for k, v in asdict(cfg).items() if k not in skip}, "device": device.type}
+
+
+def _batches(items: list[_Loaded], cfg: EvalConfig) -> list[list[_Loaded]]:
+    """Models of one shape, at most cfg.batch_cells cells (models x runs x size^2) per batch."""
+    per_batch = max(1, cfg.batch_cells // (cfg.runs * cfg.size * cfg.size))
+    by_shape: dict[tuple[int, int], list[_Loaded]] = {}
+    for it in items:
+        by_shape.setdefault((it.model.config.channels, it.model.config.hidden), []).append(it)
+    return [group[i : i + per_batch] for group in by_shape.values() for i in range(0, len(group), per_batch)]
+
+
 def evaluate(cfg: EvalConfig) -> list[dict]:
-    """Rows, one per (model, test solver, dt, run); resumable: finished models are read back."""
+    """Rows, one per (model, test solver, dt, run); resumable: finished models are read back.
+
+    The models still to evaluate run together, in batches of cfg.batch_cells cells: one
+    batched rollout per (test solver, dt) for all of them (run_points)."""
     _check(cfg)
     configure_threads()
+    device = resolve_device(cfg.device)
     out = Path(cfg.out)
     (out / "partial").mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = []
+    settings = json.loads(json.dumps(_cache_settings(cfg, device)))
+    done: dict[str, list[dict]] = {}
+    todo: list[_Loaded] = []
     for model_path in cfg.models:
         label = model_label(model_path)
         partial = out / "partial" / f"{label}.json"
-        settings = {k: v for k, v in asdict(cfg).items() if k not in ("models", "out", "progress")}
         if partial.exists():
             saved = json.loads(partial.read_text())
-            if saved["settings"] == json.loads(json.dumps(settings)):
-                rows += saved["rows"]
+            if saved["settings"] == settings:
+                done[model_path] = saved["rows"]
                 continue
-        model, meta = load_any_model(model_path, cfg.noise_level)
-        model.eval()
-        target_path = resolve_target(meta, cfg, model_path)
-        loss_fn = TextureLoss(load_target(target_path, cfg.size), meta.get("loss") or "ot")
-        model_rows = []
-        points = [(s, d) for s in cfg.solvers for d in cfg.dts]
-        for solver, dt in tqdm(points, desc=label, disable=not cfg.progress):
-            res = run_point(model, loss_fn, solver, dt, cfg)
-            save_rgb(res.final_rgb, out / "images" / f"{label}__{solver}__dt{dt:g}.png")
-            for r in range(cfg.runs):
-                model_rows.append(
-                    {
-                        "model": label,
-                        "texture": target_path.stem,
-                        "train_solver": meta.get("solver"),
-                        "train_dt": meta.get("dt"),
-                        "test_solver": solver,
-                        "dt": dt,
-                        "run": r,
-                        "seed": cfg.seed + r,
-                        "steps": max(1, round(cfg.horizon / dt)),
-                        "diverged": res.diverged_time[r] is not None,
-                        "diverged_time": res.diverged_time[r],
-                        "score": None if math.isnan(res.scores[r]) else res.scores[r],
-                        "max_abs": res.max_abs[r],
-                    }
-                )
-        partial.write_text(json.dumps({"settings": settings, "rows": model_rows}))
-        rows += model_rows
+        model, meta = load_any_model(model_path, cfg.noise_level, solver=cfg.train_solver, solver_pattern=cfg.solver_pattern, device=device)
+        todo.append(_Loaded(model_path, label, model.eval(), meta, resolve_target(meta, cfg, model_path), partial))
+    vgg = VGGFeatures().to(device) if todo else None
+    points = [(s, d) for s in cfg.solvers for d in cfg.dts]
+    for batch in _batches(todo, cfg):
+        loss_fns = [TextureLoss(load_target(it.target_path, cfg.size).to(device), it.meta.get("loss") or "ot", vgg=vgg) for it in batch]
+        stack = ModelStack([it.model for it in batch], cfg.field_impl)
+        batch_rows: list[list[dict]] = [[] for _ in batch]
+        desc = batch[0].label if len(batch) == 1 else f"{len(batch)} models"
+        for solver, dt in tqdm(points, desc=desc, disable=not cfg.progress):
+            for it, res, model_rows in zip(batch, run_points(stack, loss_fns, solver, dt, cfg), batch_rows):
+                save_rgb(res.final_rgb, out / "images" / f"{it.label}__{solver}__dt{dt:g}.png")
+                model_rows += _point_rows(it, solver, dt, res, cfg)
+        for it, model_rows in zip(batch, batch_rows):
+            it.partial.write_text(json.dumps({"settings": settings, "rows": model_rows}))
+            done[it.path] = model_rows
+    rows = [row for p in cfg.models for row in done[p]]
     write_results(rows, out)
     return rows
+
+
+def _point_rows(it: _Loaded, solver: str, dt: float, res: PointResult, cfg: EvalConfig) -> list[dict]:
+    return [
+        {
+            "model": it.label,
+            "texture": it.target_path.stem,
+            "train_solver": it.meta.get("solver"),
+            "train_dt": it.meta.get("dt"),
+            "test_solver": solver,
+            "dt": dt,
+            "run": r,
+            "seed": cfg.seed + r,
+            "steps": max(1, round(cfg.horizon / dt)),
+            "diverged": res.diverged_time[r] is not None,
+            "diverged_time": res.diverged_time[r],
+            "score": None if math.isnan(res.scores[r]) else res.scores[r],
+            "max_abs": res.max_abs[r],
+        }
+        for r in range(cfg.runs)
+    ]
 
 
 RESULT_COLUMNS = ["model", "texture", "train_solver", "train_dt", "test_solver", "dt", "run", "seed", "steps", "diverged", "diverged_time", "score", "max_abs"]

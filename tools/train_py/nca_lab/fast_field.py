@@ -41,15 +41,23 @@ def _hidden(rows: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor) -> torch.Ten
 
 
 class _Field(torch.autograd.Function):
+    """K models at once: s holds K blocks of B states (model-major), w1/b1/w2 are stacked [K, ...].
+
+    Model k's cells are rows k*n .. (k+1)*n of the channels-last row matrix (n = B*H*W), so
+    each model's MLP is its own chunked GEMMs over its own rows; with K = 1 this is exactly
+    the single-model computation.
+    """
+
     @staticmethod
     def forward(ctx, s, stencils, w1, b1, w2, chunk):  # type: ignore[override]
         b, c, h, w = s.shape
+        k_models = w1.shape[0]
         s = s.contiguous(memory_format=CHANNELS_LAST)
         perc = F.conv2d(circular_pad_hw(s), stencils, groups=c)  # [B, 4C, H, W], channels-last
         rows = perc.permute(0, 2, 3, 1).reshape(-1, perc.shape[1])  # a view: one row per cell
         out = rows.new_empty(rows.shape[0], c)
-        for i in range(0, rows.shape[0], chunk):
-            torch.mm(_hidden(rows[i : i + chunk], w1, b1), w2.t(), out=out[i : i + chunk])
+        for k, lo, hi in _row_chunks(rows.shape[0], k_models, chunk):
+            torch.mm(_hidden(rows[lo:hi], w1[k], b1[k]), w2[k].t(), out=out[lo:hi])
         ctx.save_for_backward(rows, stencils, w1, b1, w2)
         ctx.shape, ctx.chunk = (b, c, h, w), chunk
         return out.view(b, h, w, c).permute(0, 3, 1, 2)
@@ -61,14 +69,14 @@ class _Field(torch.autograd.Function):
         g = grad_out.permute(0, 2, 3, 1).reshape(-1, c)
         grad_w1, grad_b1, grad_w2 = torch.zeros_like(w1), torch.zeros_like(b1), torch.zeros_like(w2)
         grad_rows = torch.empty_like(rows)
-        for i in range(0, rows.shape[0], chunk):
-            r, gi = rows[i : i + chunk], g[i : i + chunk]
-            hid = _hidden(r, w1, b1)  # recomputed: cheaper than storing and re-reading it
-            grad_w2.addmm_(gi.t(), hid)
-            grad_hidden = torch.ops.aten.threshold_backward(gi @ w2, hid, 0.0)
-            grad_b1 += grad_hidden.sum(0)
-            grad_w1.addmm_(grad_hidden.t(), r)
-            torch.mm(grad_hidden, w1, out=grad_rows[i : i + chunk])
+        for k, lo, hi in _row_chunks(rows.shape[0], w1.shape[0], chunk):
+            r, gi = rows[lo:hi], g[lo:hi]
+            hid = _hidden(r, w1[k], b1[k])  # recomputed: cheaper than storing and re-reading it
+            grad_w2[k].addmm_(gi.t(), hid)
+            grad_hidden = torch.ops.aten.threshold_backward(gi @ w2[k], hid, 0.0)
+            grad_b1[k] += grad_hidden.sum(0)
+            grad_w1[k].addmm_(grad_hidden.t(), r)
+            torch.mm(grad_hidden, w1[k], out=grad_rows[lo:hi])
         grad_perc = grad_rows.view(b, h, w, -1).permute(0, 3, 1, 2)
         # The adjoint of "circular pad, then cross-correlate" is "circular pad, then
         # cross-correlate with the 180-degree rotated stencils, summed over each channel's filters".
@@ -77,10 +85,21 @@ class _Field(torch.autograd.Function):
         return grad_s, None, grad_w1, grad_b1, grad_w2, None
 
 
+def _row_chunks(total_rows: int, k_models: int, chunk: int):
+    """(model, first row, end row) of each chunk; chunks never straddle two models."""
+    if total_rows % k_models:
+        raise ValueError(f"{total_rows} cells do not split evenly over {k_models} models")
+    per_model = total_rows // k_models
+    for k in range(k_models):
+        for i in range(0, per_model, chunk):
+            yield k, k * per_model + i, k * per_model + min(i + chunk, per_model)
+
+
 def fast_field(
     s: torch.Tensor, stencils: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor, w2: torch.Tensor, chunk: int = DEFAULT_CHUNK
 ) -> torch.Tensor:
-    """f(s) for s [B, C, H, W]; stencils [4C, 1, 3, 3] (grouped), w1 [hidden, 4C], w2 [C, hidden].
+    """f(s) for s [K*B, C, H, W] (K blocks of B states, one block per model); stencils [4C, 1, 3, 3]
+    (grouped); w1 [K, hidden, 4C], b1 [K, hidden], w2 [K, C, hidden] (one model: K = 1).
 
     Returns a channels-last tensor; keep the state channels-last across steps to avoid copies.
     """

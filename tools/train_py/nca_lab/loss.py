@@ -81,8 +81,13 @@ class TextureLoss(torch.nn.Module):
             self.target = [_flat(f) / s for f, s in zip(feats, self.scales)]
 
     def forward(self, rgb: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        total = rgb.new_zeros(rgb.shape[0])
-        for feat, scale, target in zip(self.vgg(rgb), self.scales, self.target):
+        return self.score(self.vgg(rgb), generator)
+
+    def score(self, feats: list[torch.Tensor], generator: torch.Generator | None = None) -> torch.Tensor:
+        """The loss from VGG features already computed (one VGG pass can serve several models'
+        losses, each against its own target: see stack.py); returns [B]."""
+        total = feats[0].new_zeros(feats[0].shape[0])
+        for feat, scale, target in zip(feats, self.scales, self.target):
             x = _sample(_flat(feat) / scale, self.samples, generator)
             y = _sample(target, self.samples, generator)
             if self.kind == "ot":

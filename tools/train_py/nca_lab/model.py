@@ -117,7 +117,7 @@ class NoiseNCA(nn.Module):
             return self.field_reference(s, dx, dy)
         c, h = self.config.channels, self.config.hidden
         stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)
-        return fast_field(s, stencils, self.w1.weight.view(h, 4 * c), self.w1.bias, self.w2.weight.view(c, h))
+        return fast_field(s, stencils, self.w1.weight.view(1, h, 4 * c), self.w1.bias.view(1, h), self.w2.weight.view(1, c, h))
 
     def field_reference(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
         """The same field through plain autograd modules: the readable definition, and the baseline."""

@@ -10,7 +10,9 @@ pool, warns, and records ``exact_resume: false`` in the model's metadata.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import random
 import time
 import warnings
@@ -21,12 +23,15 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from .device import configure_tf32, resolve_device
 from .images import load_target
 from .loss import TextureLoss, overflow_loss
 from .model import NCAConfig, NoiseNCA, to_rgb
 from .safe_load import load_checkpoint
 from .solvers import get_tableau
+from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
+from .vgg import VGGFeatures, build_vgg16_features
 
 
 @dataclass
@@ -56,6 +61,9 @@ class TrainConfig:
     checkpoint_every: int = 100  # iterations between checkpoints
     export: bool = True  # write the browser model folder at the end
     progress: bool = True  # show the tqdm bar
+    device: str = "auto"  # auto (CUDA when present), cpu or cuda; may change on --resume
+    field_impl: str = "auto"  # the field's implementation: fast (hand-written, CPU), autograd (GPU), auto
+    tf32: bool = False  # TF32 tensor cores on CUDA (10-bit mantissa products; see device.py)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -80,6 +88,9 @@ def _check(cfg: TrainConfig) -> None:
         raise ValueError(f"need 0 < rollout_min < rollout_max, got {cfg.rollout_min}, {cfg.rollout_max}")
     if cfg.batch_size > cfg.pool_size:
         raise ValueError(f"batch_size {cfg.batch_size} exceeds pool_size {cfg.pool_size}")
+    if cfg.field_impl not in FIELD_IMPLS:
+        raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
+    resolve_device(cfg.device)
     for name in ("iterations", "seed_size", "pool_size", "batch_size", "reseed_every", "checkpoint_every", "channels", "hidden"):
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be at least 1, got {getattr(cfg, name)}")
@@ -99,16 +110,6 @@ def _atomic_save(obj: dict, path: Path) -> None:
     tmp.replace(path)  # an interrupted save keeps the previous file
 
 
-def _rng_state() -> dict:
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
-
-
-def _set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])
-    random.setstate(state["python"])
-
-
 def _normalise_gradients(model: NoiseNCA) -> None:
     # Each parameter's gradient divided by its own norm (Noise-NCA): steps of fixed size per tensor.
     for p in model.parameters():
@@ -116,121 +117,249 @@ def _normalise_gradients(model: NoiseNCA) -> None:
             p.grad /= p.grad.norm() + 1e-8
 
 
-def training_step(model: NoiseNCA, loss_fn: TextureLoss, x: torch.Tensor, tableau, dt: float, steps: int, overflow_weight: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Roll out, score, backpropagate and normalise the gradients.
+class RngStream:
+    """One model's stream of the global torch RNG, swapped in around that model's draws.
 
-    Returns (final states, total loss, texture loss); the total adds the overflow term.
+    K models trained in one process then each draw what K separate runs would (with K = 1 the
+    swap changes nothing). Every draw is on the CPU generator, whatever the device.
     """
-    x = model.rollout(x, tableau, dt, steps)
-    texture = loss_fn(to_rgb(x)).mean()
-    loss = texture + overflow_weight * overflow_loss(x)
-    loss.backward()
-    _normalise_gradients(model)
-    return x, loss, texture.detach()
+
+    def __init__(self, state: torch.Tensor):
+        self.state = state
+
+    def __enter__(self) -> "RngStream":
+        self._outer = torch.get_rng_state()
+        torch.set_rng_state(self.state)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.state = torch.get_rng_state()
+        torch.set_rng_state(self._outer)
+
+
+def training_step(
+    stack: ModelStack, loss_fns: list[TextureLoss], x: torch.Tensor, tableau, dt: float, steps: int, overflow_weight: float, rngs: list[RngStream] | None = None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Roll out the K models' batches (x: [K*B, ...], model-major), score each against its own
+    target from one shared VGG pass, backpropagate all, normalise each model's gradients.
+
+    Returns (final states, total losses [K], texture losses [K]); the total adds the overflow term.
+    """
+    x = stack.rollout(x, tableau, dt, steps)
+    b = x.shape[0] // len(stack)
+    feats = loss_fns[0].vgg(to_rgb(x))
+    totals, textures = [], []
+    for k, loss_fn in enumerate(loss_fns):
+        part = slice(k * b, (k + 1) * b)
+        with rngs[k] if rngs else contextlib.nullcontext():  # the loss samples features at random
+            texture = loss_fn.score([f[part] for f in feats]).mean()
+        totals.append(texture + overflow_weight * overflow_loss(x[part]))
+        textures.append(texture.detach())
+    total = torch.stack(totals)
+    total.sum().backward()
+    for model in stack.models:
+        _normalise_gradients(model)
+    return x, total.detach(), torch.stack(textures)
+
+
+# Settings that must agree for models to share one batched computation.
+SHARED_SETTINGS = ("solver", "dt", "seed_size", "batch_size", "reseed_every", "rollout_min", "rollout_max", "channels", "hidden", "device", "field_impl", "tf32")
+# Settings a resumed run may change.
+RESUME_FREE = {"iterations": 0, "progress": True, "export": True, "device": "auto", "field_impl": "auto", "tf32": False}
+
+
+class _Run:
+    """One model's training: its config, weights, optimiser, schedule, pool, RNG stream, losses."""
+
+    def __init__(self, cfg: TrainConfig, resume: bool, device: torch.device, vgg: VGGFeatures | None):
+        self.cfg = cfg
+        self.out_dir = Path(cfg.out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.target = load_target(cfg.image, cfg.image_size)
+        torch.manual_seed(cfg.seed)
+        np.random.seed(cfg.seed)
+        random.seed(cfg.seed)
+        self.model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
+        if vgg is None:
+            vgg = VGGFeatures().to(device)
+        else:
+            build_vgg16_features()  # draws what building VGGFeatures draws: this model's stream is a lone run's
+        self.model.to(device)
+        self.loss_fn = TextureLoss(self.target.to(device), cfg.loss, cfg.loss_samples, vgg=vgg)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
+        self.sched = torch.optim.lr_scheduler.MultiStepLR(self.opt, list(cfg.lr_milestones), cfg.lr_gamma)
+        self.pool = self.model.seed(cfg.seed * 1_000_003, cfg.pool_size, cfg.seed_size, cfg.seed_size)
+        self.fresh_seed = cfg.seed * 1_000_003 + cfg.pool_size  # fresh seeds continue the counter
+        self.losses: list[float] = []  # total loss per iteration
+        self.texture_losses: list[float] = []  # its texture part (without the overflow term)
+        self.iteration, self.seconds, self.exact_resume = 0, 0.0, True
+        self.rng = RngStream(torch.get_rng_state())
+        self.numpy_rng, self.python_rng = np.random.get_state(), random.getstate()
+        if resume:
+            self._resume(device)
+
+    @property
+    def checkpoint(self) -> Path:
+        return checkpoint_path(self.out_dir)
+
+    def _resume(self, device: torch.device) -> None:
+        cfg, ckpt = self.cfg, self.checkpoint
+        if not ckpt.exists():
+            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
+        state = load_checkpoint(ckpt, device)  # weights only: a checkpoint's code never runs
+        saved = TrainConfig.from_dict(state["config"])
+        if asdict(saved) | RESUME_FREE != asdict(cfg) | RESUME_FREE:
+            raise ValueError(f"--resume: {ckpt} was written with a different configuration; only --iterations and the device settings may change")
+        self.model.load_state_dict(state["model"])
+        self.opt.load_state_dict(state["optimizer"])
+        self.sched.load_state_dict(state["scheduler"])
+        self.fresh_seed, self.losses, self.texture_losses = state["fresh_seed"], state["losses"], state["texture_losses"]
+        self.iteration, self.seconds = state["iteration"], state["seconds"]
+        self.exact_resume = state.get("exact_resume", True)  # stays false once a resume was inexact
+        self.rng.state = state["rng"]["torch"]
+        self.numpy_rng, self.python_rng = state["rng"]["numpy"], state["rng"]["python"]
+        saved_pool = torch.load(pool_path(self.out_dir), map_location=device, weights_only=True) if pool_path(self.out_dir).exists() else None
+        if saved_pool is not None and saved_pool["iteration"] == self.iteration:
+            self.pool = saved_pool["pool"]
+        else:
+            warnings.warn(f"--resume: {pool_path(self.out_dir)} is missing or from another iteration; continuing from a fresh pool (not bit-exact)")
+            self.pool = self.model.seed(self.fresh_seed % 2**32, cfg.pool_size, cfg.seed_size, cfg.seed_size)
+            self.fresh_seed += cfg.pool_size
+            self.exact_resume = False
+
+    @property
+    def done(self) -> bool:
+        return self.iteration >= self.cfg.iterations
+
+    def draw_batch(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pool indices, states) for this iteration; call inside self.rng."""
+        cfg = self.cfg
+        idx = torch.randperm(cfg.pool_size)[: cfg.batch_size]
+        x = self.pool[idx]
+        if self.iteration % cfg.reseed_every == 0:
+            x[:1] = self.model.seed(self.fresh_seed % 2**32, 1, cfg.seed_size, cfg.seed_size)
+            self.fresh_seed += 1
+        return idx, x
+
+    def record(self, idx: torch.Tensor, x: torch.Tensor, loss: float, texture: float, seconds: float) -> None:
+        """After the backward pass: the optimiser step, the pool update and the checkpoint."""
+        self.opt.step()
+        self.sched.step()
+        self.pool[idx] = x.detach()
+        self.losses.append(loss)
+        self.texture_losses.append(texture)
+        self.seconds += seconds
+        self.iteration += 1
+        if self.iteration % self.cfg.checkpoint_every == 0 or self.done:
+            self.save_checkpoint()
+
+    def save_checkpoint(self) -> None:
+        # The pool first: a crash between the two saves leaves a pool tagged with a newer
+        # iteration than the checkpoint, which resume detects.
+        _atomic_save({"iteration": self.iteration, "pool": self.pool}, pool_path(self.out_dir))
+        _atomic_save(
+            {
+                "config": asdict(self.cfg),
+                "iteration": self.iteration,
+                "model": self.model.state_dict(),
+                "optimizer": self.opt.state_dict(),
+                "scheduler": self.sched.state_dict(),
+                "fresh_seed": self.fresh_seed,
+                "exact_resume": self.exact_resume,
+                "losses": self.losses,
+                "texture_losses": self.texture_losses,
+                "seconds": self.seconds,
+                "rng": {"torch": self.rng.state, "numpy": self.numpy_rng, "python": self.python_rng},
+            },
+            self.checkpoint,
+        )
+
+    def finish(self) -> TrainResult:
+        cfg = self.cfg
+        plot_loss_curve(self.losses, self.texture_losses, self.out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
+        meta = training_metadata(cfg, self.texture_losses, self.seconds, self.exact_resume)
+        summary = {**meta, "seconds_per_iteration": self.seconds / max(len(self.losses), 1)}
+        (self.out_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
+        model = self.model.cpu()
+        if cfg.export:
+            from .model_format import export_model_folder
+
+            export_model_folder(model, self.out_dir / "export", meta, self.target)
+        return TrainResult(model, self.losses, self.seconds, self.out_dir)
+
+
+def _check_batchable(cfgs: list[TrainConfig]) -> None:
+    if not cfgs:
+        raise ValueError("no models to train")
+    for cfg in cfgs:
+        _check(cfg)
+    for name in SHARED_SETTINGS:
+        values = {getattr(c, name) for c in cfgs}
+        if len(values) > 1:
+            raise ValueError(f"models trained together must share {name}; got {sorted(map(str, values))}")
+    dirs = [str(Path(c.out_dir).resolve()) for c in cfgs]
+    if len(set(dirs)) < len(dirs):
+        raise ValueError("models trained together need distinct out_dir folders")
+
+
+def train_many(cfgs: list[TrainConfig], resume: bool | list[bool] = False) -> list[TrainResult]:
+    """Train K models as one batched computation (one rollout, one VGG pass per iteration for
+    all of them); each keeps its own optimiser, schedule, pool, RNG stream, losses and checkpoint.
+
+    Models at different iterations (after a resume) or with different lengths are fine: each
+    iteration advances the models that are furthest behind. Every model draws from its own RNG
+    stream exactly what a lone nca-train run draws; the rollout length of an iteration is the
+    first model's draw, so every model's lengths follow the protocol's distribution, and where
+    the lengths agree a model trains as its lone run would. With one model this is nca-train,
+    bit for bit.
+    """
+    _check_batchable(cfgs)
+    configure_threads()
+    device = resolve_device(cfgs[0].device)
+    configure_tf32(cfgs[0].tf32)
+    resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
+    runs: list[_Run] = []
+    for cfg, res in zip(cfgs, resumes):
+        runs.append(_Run(cfg, res, device, runs[0].loss_fn.vgg if runs else None))
+    shared = cfgs[0]
+    tableau = get_tableau(shared.solver)
+    total_iterations = sum(r.cfg.iterations - min(r.iteration, r.cfg.iterations) for r in runs)
+    names = ", ".join(f"{Path(r.cfg.image).stem} {r.cfg.solver}" for r in runs[:3]) + (" ..." if len(runs) > 3 else "")
+    bar = tqdm(total=total_iterations, disable=not shared.progress, desc=names, unit="model-it")
+    while pending := [r for r in runs if not r.done]:
+        t0 = time.perf_counter()
+        it = min(r.iteration for r in pending)
+        active = [r for r in pending if r.iteration == it]
+        drawn, durations = [], []
+        for run in active:
+            with run.rng:  # every model draws what a lone run would; the batch rolls out the first one's length
+                drawn.append(run.draw_batch())
+                durations.append(shared.rollout_min + (shared.rollout_max - shared.rollout_min) * torch.rand(()).item())
+        steps = max(1, round(durations[0] / shared.dt))
+        for run in active:
+            run.opt.zero_grad(set_to_none=True)
+        stack = ModelStack([r.model for r in active], shared.field_impl)
+        x = drawn[0][1] if len(drawn) == 1 else torch.cat([xk for _, xk in drawn])
+        x, totals, textures = training_step(stack, [r.loss_fn for r in active], x, tableau, shared.dt, steps, shared.overflow_weight, [r.rng for r in active])
+        bad = [r for r, t in zip(active, totals.tolist()) if not math.isfinite(t)]
+        if bad:  # before the update, so the weights and checkpoints stay good
+            raise FloatingPointError(
+                f"training of {bad[0].out_dir} diverged at iteration {it}: non-finite loss; the last good checkpoint is {bad[0].checkpoint}"
+            )
+        seconds = (time.perf_counter() - t0) / len(active)  # each model's share of the iteration
+        b = shared.batch_size
+        for k, (run, (idx, _)) in enumerate(zip(active, drawn)):
+            run.record(idx, x[k * b : (k + 1) * b], totals[k].item(), textures[k].item(), seconds)
+        bar.update(len(active))
+        lead = active[0]
+        bar.set_postfix(loss=f"{lead.losses[-1]:.3f}", texture=f"{lead.texture_losses[-1]:.3f}", lr=f"{lead.sched.get_last_lr()[0]:.1e}")
+    bar.close()
+    return [r.finish() for r in runs]
 
 
 def train(cfg: TrainConfig, resume: bool = False) -> TrainResult:
-    _check(cfg)
-    configure_threads()
-    out_dir = Path(cfg.out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = load_target(cfg.image, cfg.image_size)
-    tableau = get_tableau(cfg.solver)
-
-    torch.manual_seed(cfg.seed)
-    np.random.seed(cfg.seed)
-    random.seed(cfg.seed)
-    model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
-    loss_fn = TextureLoss(target, cfg.loss, cfg.loss_samples)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    sched = torch.optim.lr_scheduler.MultiStepLR(opt, list(cfg.lr_milestones), cfg.lr_gamma)
-    pool = model.seed(cfg.seed * 1_000_003, cfg.pool_size, cfg.seed_size, cfg.seed_size)
-    fresh_seed = cfg.seed * 1_000_003 + cfg.pool_size  # fresh seeds continue the counter
-    losses: list[float] = []  # total loss per iteration
-    texture_losses: list[float] = []  # its texture part (without the overflow term)
-    start_it, seconds = 0, 0.0
-    exact_resume = True
-
-    ckpt = checkpoint_path(out_dir)
-    if resume:
-        if not ckpt.exists():
-            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
-        state = load_checkpoint(ckpt)  # weights only: a checkpoint's code never runs
-        saved = TrainConfig.from_dict(state["config"])
-        free = {"iterations": 0, "progress": True, "export": True}  # what a resumed run may change
-        if asdict(saved) | free != asdict(cfg) | free:
-            raise ValueError(f"--resume: {ckpt} was written with a different configuration; only --iterations may change")
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        fresh_seed, losses, texture_losses = state["fresh_seed"], state["losses"], state["texture_losses"]
-        start_it, seconds = state["iteration"], state["seconds"]
-        exact_resume = state.get("exact_resume", True)  # stays false once a resume was inexact
-        _set_rng_state(state["rng"])
-        saved_pool = torch.load(pool_path(out_dir), weights_only=True) if pool_path(out_dir).exists() else None
-        if saved_pool is not None and saved_pool["iteration"] == start_it:
-            pool = saved_pool["pool"]
-        else:
-            warnings.warn(f"--resume: {pool_path(out_dir)} is missing or from another iteration; continuing from a fresh pool (not bit-exact)")
-            pool = model.seed(fresh_seed % 2**32, cfg.pool_size, cfg.seed_size, cfg.seed_size)
-            fresh_seed += cfg.pool_size
-            exact_resume = False
-
-    def save_checkpoint(iteration: int) -> None:
-        # The pool first: a crash between the two saves leaves a pool tagged with a newer
-        # iteration than the checkpoint, which resume detects.
-        _atomic_save({"iteration": iteration, "pool": pool}, pool_path(out_dir))
-        _atomic_save(
-            {
-                "config": asdict(cfg),
-                "iteration": iteration,
-                "model": model.state_dict(),
-                "optimizer": opt.state_dict(),
-                "scheduler": sched.state_dict(),
-                "fresh_seed": fresh_seed,
-                "exact_resume": exact_resume,
-                "losses": losses,
-                "texture_losses": texture_losses,
-                "seconds": seconds,
-                "rng": _rng_state(),
-            },
-            ckpt,
-        )
-
-    bar = tqdm(range(start_it, cfg.iterations), initial=start_it, total=cfg.iterations, disable=not cfg.progress, desc=f"{Path(cfg.image).stem} {cfg.solver}")
-    for it in bar:
-        t0 = time.perf_counter()
-        idx = torch.randperm(cfg.pool_size)[: cfg.batch_size]
-        x = pool[idx]
-        if it % cfg.reseed_every == 0:
-            x[:1] = model.seed(fresh_seed % 2**32, 1, cfg.seed_size, cfg.seed_size)
-            fresh_seed += 1
-        duration = cfg.rollout_min + (cfg.rollout_max - cfg.rollout_min) * torch.rand(()).item()
-        steps = max(1, round(duration / cfg.dt))
-        opt.zero_grad(set_to_none=True)
-        x, loss, texture = training_step(model, loss_fn, x, tableau, cfg.dt, steps, cfg.overflow_weight)
-        if not torch.isfinite(loss):  # before the update, so the weights and checkpoint stay good
-            raise FloatingPointError(f"training diverged at iteration {it}: loss {loss.item()}; the last good checkpoint is {ckpt}")
-        opt.step()
-        sched.step()
-        pool[idx] = x.detach()
-        losses.append(loss.item())
-        texture_losses.append(texture.item())
-        seconds += time.perf_counter() - t0
-        bar.set_postfix(loss=f"{losses[-1]:.3f}", texture=f"{texture_losses[-1]:.3f}", lr=f"{sched.get_last_lr()[0]:.1e}")
-        if (it + 1) % cfg.checkpoint_every == 0 or it + 1 == cfg.iterations:
-            save_checkpoint(it + 1)
-    bar.close()
-
-    plot_loss_curve(losses, texture_losses, out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
-    meta = training_metadata(cfg, texture_losses, seconds, exact_resume)
-    (out_dir / "train_summary.json").write_text(json.dumps({**meta, "seconds_per_iteration": seconds / max(len(losses), 1)}, indent=2))
-    result = TrainResult(model, losses, seconds, out_dir)
-    if cfg.export:
-        from .model_format import export_model_folder
-
-        export_model_folder(model, out_dir / "export", meta, target)
-    return result
+    """Train one model (nca-train): train_many with K = 1."""
+    return train_many([cfg], resume)[0]
 
 
 def final_loss(losses: list[float], window: int = 50) -> float | None:

@@ -101,12 +101,15 @@ def test_fast_field_equals_reference_with_gradients(dx, dy):
 
 
 def test_fast_field_gradcheck_small_chunks():
+    # Two stacked models (one state each), chunks of 7 rows over 30 cells: chunks must not straddle models.
     from nca_lab.fast_field import fast_field
 
-    m = active_model().double()
-    s = m.seed(4, 1, 5, 6).double().requires_grad_(True)
-    w1, b1, w2 = m.w1.weight.view(96, 48).detach().requires_grad_(), m.w1.bias.detach().requires_grad_(), m.w2.weight.view(12, 96).detach().requires_grad_()
-    stencils = m._unit_stencils.double()
+    ms = [active_model(seed=k).double() for k in range(2)]
+    s = ms[0].seed(4, 2, 5, 6).double().requires_grad_(True)
+    w1 = torch.stack([m.w1.weight.view(96, 48) for m in ms]).detach().requires_grad_()
+    b1 = torch.stack([m.w1.bias for m in ms]).detach().requires_grad_()
+    w2 = torch.stack([m.w2.weight.view(12, 96) for m in ms]).detach().requires_grad_()
+    stencils = ms[0]._unit_stencils.double()
     assert torch.autograd.gradcheck(lambda s, a, b, c: fast_field(s, stencils, a, b, c, chunk=7), (s, w1, b1, w2))
 
 

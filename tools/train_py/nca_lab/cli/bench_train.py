@@ -1,9 +1,12 @@
-"""nca-bench-train: seconds per training iteration per solver and grid size, for the optimised
-field (fast_field) and the straightforward autograd loop, printed as a table.
+"""nca-bench-train: training speed per solver, grid size and number of models trained together
+(K), for the optimised field (fast_field) and the straightforward autograd loop, as a table.
 
 Each iteration is the real training step (rollout, VGG loss, backward, gradient normalisation,
-Adam) at batch 4 with a fixed rollout of 20 steps, the mean of the protocol's 8..32; the figure is
-the median over --iterations after one warm-up iteration. A benchmark, not a test: it asserts nothing.
+Adam) at batch 4 per model with a fixed rollout of 20 steps, the mean of the protocol's 8..32;
+the figure is the median over --iterations after one warm-up iteration. With K > 1 the K models
+run as one batched computation (nca_lab/stack.py) and the table gives model-iterations per
+second, the figure that says how fast a study's set of models trains. A benchmark, not a test:
+it asserts nothing.
 """
 
 from __future__ import annotations
@@ -14,31 +17,53 @@ import time
 
 import torch
 
+from ..device import DEVICES, configure_tf32, resolve_device
 from ..images import load_target
 from ..loss import TextureLoss
 from ..model import NoiseNCA
 from ..solvers import get_tableau
+from ..stack import ModelStack
 from ..threads import configure_threads
 from ..train import training_step
+from ..vgg import VGGFeatures
 from .common import run_cli
 
+BATCH = 4
 
-def time_iterations(size: int, solver: str, fast: bool, iterations: int, image: str, rollout: int) -> float:
+
+class _ReferenceStack(ModelStack):
+    """The baseline: one model's field through its plain autograd modules (model.field_reference)."""
+
+    def field(self, s: torch.Tensor) -> torch.Tensor:
+        return self.models[0].field_reference(s)
+
+
+def time_iterations(size: int, solver: str, impl: str, k_models: int, iterations: int, image: str, rollout: int, device: torch.device) -> float:
+    """Median seconds of one training iteration of k_models models trained together."""
     torch.manual_seed(0)
-    model = NoiseNCA()
-    with torch.no_grad():
-        model.w2.weight.normal_(0.0, 0.01)  # trained-like activity; zero W2 would skip nothing but looks odd
-    model.use_fast_field = fast
-    loss_fn = TextureLoss(load_target(image, size))
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    models = [NoiseNCA() for _ in range(k_models)]
+    for m in models:
+        with torch.no_grad():
+            m.w2.weight.normal_(0.0, 0.01)  # trained-like activity; zero W2 would skip nothing but looks odd
+        m.to(device)
+    vgg = VGGFeatures().to(device)
+    loss_fns = [TextureLoss(load_target(image, size).to(device), vgg=vgg) for _ in models]
+    opts = [torch.optim.Adam(m.parameters(), lr=1e-3) for m in models]
+    stack = _ReferenceStack(models) if impl == "reference" else ModelStack(models, impl)
     tableau = get_tableau(solver)
     times = []
     for i in range(iterations + 1):
-        x = model.seed(i, 4, size, size)
+        x = torch.cat([m.seed(i * k_models + j, BATCH, size, size) for j, m in enumerate(models)])
+        if device.type == "cuda":
+            torch.cuda.synchronize()
         t0 = time.perf_counter()
-        opt.zero_grad(set_to_none=True)
-        training_step(model, loss_fn, x, tableau, 1.0, rollout, 1.0)
-        opt.step()
+        for opt in opts:
+            opt.zero_grad(set_to_none=True)
+        training_step(stack, loss_fns, x, tableau, 1.0, rollout, 1.0)
+        for opt in opts:
+            opt.step()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
         if i > 0:  # the first iteration pays one-off allocation and kernel selection
             times.append(time.perf_counter() - t0)
     return statistics.median(times)
@@ -48,24 +73,36 @@ def _main() -> None:
     p = argparse.ArgumentParser(prog="nca-bench-train", description=__doc__)
     p.add_argument("--sizes", type=int, nargs="+", default=[64, 128])
     p.add_argument("--solvers", nargs="+", default=["euler", "heun", "rk4"])
+    p.add_argument("--models", type=int, nargs="+", default=[1], help="K values: models trained together (e.g. 1 4 20)")
     p.add_argument("--iterations", type=int, default=3, help="timed iterations per cell (median)")
     p.add_argument("--rollout", type=int, default=20, help="steps per rollout")
     p.add_argument("--image", default="../shared/textures/bubbly_0101.jpg")
-    p.add_argument("--no-baseline", action="store_true", help="skip the straightforward autograd loop")
+    p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda")
+    p.add_argument("--impls", nargs="+", choices=["fast", "autograd"], default=None, help="field implementations to time (default: the device's choice)")
+    p.add_argument("--tf32", action="store_true", help="TF32 tensor cores on CUDA")
+    p.add_argument("--no-baseline", action="store_true", help="skip the straightforward autograd loop (K = 1 rows)")
     args = p.parse_args()
     for s in args.solvers:
         get_tableau(s)
+    if any(k < 1 for k in args.models) or any(s < 16 for s in args.sizes) or args.iterations < 1 or args.rollout < 1:
+        raise ValueError("--models, --iterations and --rollout must be at least 1 and --sizes at least 16")
+    device = resolve_device(args.device)
     configure_threads()
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, batch 4, rollout {args.rollout} steps, median of {args.iterations}")
-    print(f"| size | solver | optimised s/it | baseline s/it | speed-up |\n|---|---|---|---|---|")
+    configure_tf32(args.tf32)
+    impls = args.impls or (["autograd"] if device.type == "cuda" else ["fast"])
+    where = torch.cuda.get_device_name(device) if device.type == "cuda" else f"CPU, {torch.get_num_threads()} threads"
+    print(f"torch {torch.__version__}, {where}{', TF32' if args.tf32 else ''}; batch {BATCH} per model, rollout {args.rollout} steps, median of {args.iterations}")
+    print("| size | solver | K | field | s/iteration | model-it/s | baseline s/it | speed-up |\n|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         for solver in args.solvers:
-            fast = time_iterations(size, solver, True, args.iterations, args.image, args.rollout)
-            if args.no_baseline:
-                print(f"| {size} | {solver} | {fast:.3f} | - | - |", flush=True)
-                continue
-            base = time_iterations(size, solver, False, args.iterations, args.image, args.rollout)
-            print(f"| {size} | {solver} | {fast:.3f} | {base:.3f} | {base / fast:.2f}x |", flush=True)
+            for k in args.models:
+                for impl in impls:
+                    t = time_iterations(size, solver, impl, k, args.iterations, args.image, args.rollout, device)
+                    base_cells = "- | -"
+                    if k == 1 and not args.no_baseline:
+                        base = time_iterations(size, solver, "reference", 1, args.iterations, args.image, args.rollout, device)
+                        base_cells = f"{base:.3f} | {base / t:.2f}x"
+                    print(f"| {size} | {solver} | {k} | {impl} | {t:.3f} | {k / t:.2f} | {base_cells} |", flush=True)
 
 
 def main() -> None:
