@@ -11,8 +11,10 @@ A diverged run has no score (NaN) and `diverged = true`; it is never reported as
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -171,6 +173,7 @@ class _Loaded:
     meta: dict
     target_path: Path
     partial: Path
+    digest: str  # weights_digest(model)
 
 
 def _cache_settings(cfg: EvalConfig, device: torch.device) -> dict:
@@ -188,8 +191,31 @@ def _batches(items: list[_Loaded], cfg: EvalConfig) -> list[list[_Loaded]]:
     return [group[i : i + per_batch] for group in by_shape.values() for i in range(0, len(group), per_batch)]
 
 
-def evaluate(cfg: EvalConfig) -> list[dict]:
-    """Rows, one per (model, test solver, dt, run); resumable: finished models are read back.
+def weights_digest(model: NoiseNCA) -> str:
+    """SHA-256 of the model's weights and seed noise level: what the cache of results is keyed by,
+    with the settings (a folder name says nothing about what is inside it)."""
+    h = hashlib.sha256(json.dumps(model.config.to_dict(), sort_keys=True).encode())
+    for name, t in sorted(model.state_dict().items()):
+        h.update(name.encode())
+        h.update(t.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def _cached_rows(partial: Path, settings: dict, digest: str) -> list[dict] | None:
+    if not partial.exists():
+        return None
+    try:
+        saved = json.loads(partial.read_text())
+        if saved["settings"] == settings and saved.get("weights") == digest:
+            return saved["rows"]
+    except (json.JSONDecodeError, KeyError, TypeError):
+        warnings.warn(f"{partial} is unreadable (an interrupted write?); discarding it and evaluating again")
+    return None
+
+
+def evaluate_models(cfg: EvalConfig) -> list[dict]:
+    """Rows, one per (model, test solver, dt, run), and the per-model results and images in cfg.out;
+    resumable: a model whose results exist for the same weights and settings is read back.
 
     The models still to evaluate run together, in batches of cfg.batch_cells cells: one
     batched rollout per (test solver, dt) for all of them (run_points)."""
@@ -204,13 +230,13 @@ def evaluate(cfg: EvalConfig) -> list[dict]:
     for model_path in cfg.models:
         label = model_label(model_path)
         partial = out / "partial" / f"{label}.json"
-        if partial.exists():
-            saved = json.loads(partial.read_text())
-            if saved["settings"] == settings:
-                done[model_path] = saved["rows"]
-                continue
         model, meta = load_any_model(model_path, cfg.noise_level, solver=cfg.train_solver, solver_pattern=cfg.solver_pattern, device=device)
-        todo.append(_Loaded(model_path, label, model.eval(), meta, resolve_target(meta, cfg, model_path), partial))
+        digest = weights_digest(model)
+        cached = _cached_rows(partial, settings, digest)
+        if cached is not None:
+            done[model_path] = cached
+        else:
+            todo.append(_Loaded(model_path, label, model.eval(), meta, resolve_target(meta, cfg, model_path), partial, digest))
     vgg = VGGFeatures().to(device) if todo else None
     points = [(s, d) for s in cfg.solvers for d in cfg.dts]
     for batch in _batches(todo, cfg):
@@ -223,11 +249,22 @@ def evaluate(cfg: EvalConfig) -> list[dict]:
                 save_rgb(res.final_rgb, out / "images" / f"{it.label}__{solver}__dt{dt:g}.png")
                 model_rows += _point_rows(it, solver, dt, res, cfg)
         for it, model_rows in zip(batch, batch_rows):
-            it.partial.write_text(json.dumps({"settings": settings, "rows": model_rows}))
+            _write_atomic(it.partial, json.dumps({"settings": settings, "weights": it.digest, "rows": model_rows}))
             done[it.path] = model_rows
-    rows = [row for p in cfg.models for row in done[p]]
-    write_results(rows, out)
+    return [row for p in cfg.models for row in done[p]]
+
+
+def evaluate(cfg: EvalConfig) -> list[dict]:
+    """evaluate_models, then results.csv and results.json in cfg.out."""
+    rows = evaluate_models(cfg)
+    write_results(rows, Path(cfg.out))
     return rows
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)  # a reader never sees half a file
 
 
 def _point_rows(it: _Loaded, solver: str, dt: float, res: PointResult, cfg: EvalConfig) -> list[dict]:

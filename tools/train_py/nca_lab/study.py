@@ -13,10 +13,12 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .evaluate import EvalConfig, evaluate, read_results
+from .evaluate import EvalConfig, read_results, write_results
+from .executor import run_jobs
+from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
 from .study_tables import aggregate, axes, convergence_table, loss_table, to_markdown, wilcoxon_tables
-from .train import TrainConfig, checkpoint_path, train
+from .train import TrainConfig
 
 PAPER_TEXTURES = (
     "banded_0037 bubbly_0101 bumpy_0081 calm_water_4 chequered_0050 cobwebbed_0059 cracked_0085 crosshatched_0121 "
@@ -61,19 +63,50 @@ def find_texture(textures_dir: Path, name: str) -> Path:
     return matches[0]
 
 
-def train_all(preset: Preset, textures_dir: Path, out: Path, progress: bool) -> list[str]:
-    """Train (or reuse) every model; returns their export folders."""
-    exports = []
-    for tex in preset.textures:
-        image = find_texture(textures_dir, tex)
-        for solver in preset.train_solvers:
-            run_dir = out / "models" / f"{tex}-{solver}"
-            export = run_dir / "export"
-            if not (export / "model.json").exists():
-                cfg = replace(preset.train, image=str(image), out_dir=str(run_dir), solver=solver, progress=progress)
-                train(cfg, resume=checkpoint_path(run_dir).exists())
-            exports.append(str(export))
-    return exports
+@dataclass
+class Execution:
+    """How the study's jobs run (executor.py); none of it changes a result."""
+
+    scheduler: str | None = None  # None: local worker processes; "local": a Dask LocalCluster; else a Dask scheduler address
+    workers: int = 1  # local processes or LocalCluster workers
+    train_group: int = 0  # textures per training job (one batched computation); 0: all of a solver's textures
+    eval_chunk: int = 0  # models per evaluation job; 0: all models in one job
+    device: str = "auto"  # auto (CUDA when present), cpu or cuda, for training and evaluation
+
+
+def _chunks(items: list, size: int) -> list[list]:
+    size = size if size > 0 else max(len(items), 1)
+    return [items[i : i + size] for i in range(0, len(items), size)]
+
+
+def training_jobs(preset: Preset, textures_dir: Path, out: Path, progress: bool, ex: Execution) -> list[TrainJob]:
+    """One job per training solver and group of textures: its models train as one batch."""
+    images = [(tex, find_texture(textures_dir, tex)) for tex in preset.textures]
+    jobs = []
+    for solver in preset.train_solvers:
+        cfgs = [
+            replace(preset.train, image=str(image), out_dir=str(out / "models" / f"{tex}-{solver}"), solver=solver, progress=progress, device=ex.device)
+            for tex, image in images
+        ]
+        jobs += [TrainJob(group) for group in _chunks(cfgs, ex.train_group)]
+    return jobs
+
+
+def train_all(preset: Preset, textures_dir: Path, out: Path, progress: bool, ex: Execution | None = None) -> list[str]:
+    """Train (or reuse) every model; returns their export folders, texture by texture."""
+    ex = ex or Execution()
+    exports = [e for group in run_jobs(training_jobs(preset, textures_dir, out, progress, ex), ex.scheduler, ex.workers) for e in group]
+    by_name = {Path(e).parent.name: e for e in exports}
+    return [by_name[f"{tex}-{solver}"] for tex in preset.textures for solver in preset.train_solvers]
+
+
+def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
+    """Evaluation jobs over chunks of models (each one batched evaluation); results.json and
+    results.csv of all rows in ecfg.out."""
+    jobs = [EvalJob(replace(ecfg, models=chunk, device=ex.device)) for chunk in _chunks(list(ecfg.models), ex.eval_chunk)]
+    rows = [row for part in run_jobs(jobs, ex.scheduler, ex.workers) for row in part]
+    write_results(rows, Path(ecfg.out))
+    return rows
 
 
 def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) -> dict[str, list[dict]]:
@@ -107,25 +140,35 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) ->
     return tables
 
 
-def run_study(preset_name: str, textures_dir: Path, out: Path, progress: bool = True, overrides: dict | None = None) -> dict:
+def run_study(preset_name: str, textures_dir: Path, out: Path, progress: bool = True, overrides: dict | None = None, ex: Execution | None = None) -> dict:
     try:
         preset = PRESETS[preset_name]
     except KeyError:
         raise ValueError(f"unknown preset {preset_name!r}; choose one of {', '.join(PRESETS)}") from None
     if overrides:
         preset = replace(preset, **overrides)
+    ex = ex or Execution()
     timings = {}
     t0 = time.perf_counter()
-    exports = train_all(preset, textures_dir, out, progress)
+    exports = train_all(preset, textures_dir, out, progress, ex)
     timings["train_seconds"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     ecfg = replace(preset.eval, models=exports, textures_dir=str(textures_dir), out=str(out / "eval"), progress=progress)
-    rows = evaluate(ecfg)
+    rows = evaluate_all(ecfg, ex)
     timings["eval_seconds"] = time.perf_counter() - t1
     tables = write_tables(rows, out, out / "eval" / "images")
     timings["total_seconds"] = time.perf_counter() - t0
     (out / "timings.json").write_text(json.dumps(timings, indent=2))
     return {"tables": tables, "rows": rows, "timings": timings}
+
+
+def study_models(models: list[str], ecfg: EvalConfig, out: Path, ex: Execution | None = None) -> dict:
+    """The tables from any set of models (ours or imported): evaluate them, then Tables II-VI.
+    Each model's texture and training solver come from its metadata, or for imports from
+    ecfg.texture / train_solver / solver_pattern."""
+    ex = ex or Execution()
+    rows = evaluate_all(replace(ecfg, models=models, out=str(out / "eval")), ex)
+    return {"tables": write_tables(rows, out, out / "eval" / "images"), "rows": rows}
 
 
 def tables_from_results(results: str | Path, out: Path) -> dict:

@@ -1,32 +1,56 @@
-"""nca-study: the whole study (train, evaluate, Tables II-VI, figures) from a preset, or the
-tables alone from existing nca-eval results."""
+"""nca-study: the whole study (train, evaluate, Tables II-VI, figures) from a preset; the tables
+from any given set of models (--models); or the tables alone from existing nca-eval results.
+
+Jobs (training groups, evaluation chunks) run here in order by default, in local worker
+processes with --workers N, or on Dask with --scheduler local|ADDRESS."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
-from ..study import PRESETS, run_study, tables_from_results
+from ..device import DEVICES
+from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
 from .common import run_cli
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nca-study", description=__doc__)
-    p.add_argument("--preset", choices=sorted(PRESETS), default="quick", help="scale of the study (default: quick)")
+    p.add_argument("--preset", choices=sorted(PRESETS), default="quick", help="scale of the study (default: quick); with --models, its evaluation settings")
     p.add_argument("--textures-dir", default="../shared/textures", help="folder of the texture images")
     p.add_argument("--out", default=None, help="output folder (default: runs/study-PRESET)")
     p.add_argument("--from-eval", default=None, help="skip training and evaluation: make the tables from this nca-eval output")
+    p.add_argument("--models", nargs="+", default=None, help="skip training: evaluate these models (folders, model.json, checkpoints, imports) and make the tables")
+    p.add_argument("--train-solver", default=None, help="with --models: training solver of imported checkpoints")
+    p.add_argument("--solver-pattern", default=None, help="with --models: imports' training solver from their file names, e.g. '{solver}_{index}'")
+    p.add_argument("--noise-level", type=float, default=None, help="with --models: seed noise level of imports that do not record one")
+    p.add_argument("--texture", default=None, help="with --models: target of imports whose metadata names none")
+    p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda (default: auto)")
+    p.add_argument("--scheduler", default=None, help="run the jobs on Dask: 'local' (a LocalCluster) or a scheduler address (tcp://host:8786)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes, or LocalCluster workers (default: 1)")
+    p.add_argument("--train-group", type=int, default=0, help="textures per training job, trained as one batch (default 0: all of a solver's)")
+    p.add_argument("--eval-chunk", type=int, default=0, help="models per evaluation job (default 0: all in one)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
 
 def _main() -> None:
     args = parser().parse_args()
+    if args.workers < 1 or args.train_group < 0 or args.eval_chunk < 0:
+        raise ValueError("--workers must be at least 1, --train-group and --eval-chunk at least 0")
     out = Path(args.out or f"runs/study-{args.preset}")
+    ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device)
     if args.from_eval:
         tables_from_results(args.from_eval, out)
+    elif args.models:
+        ecfg = replace(
+            PRESETS[args.preset].eval, textures_dir=args.textures_dir, progress=not args.no_progress, train_solver=args.train_solver,
+            solver_pattern=args.solver_pattern, noise_level=args.noise_level, texture=args.texture,
+        )
+        study_models(args.models, ecfg, out, ex)
     else:
-        res = run_study(args.preset, Path(args.textures_dir), out, progress=not args.no_progress)
+        res = run_study(args.preset, Path(args.textures_dir), out, progress=not args.no_progress, ex=ex)
         t = res["timings"]
         print(f"train {t['train_seconds']:.0f} s, eval {t['eval_seconds']:.0f} s, total {t['total_seconds']:.0f} s")
     print((out / "tables.md").read_text())

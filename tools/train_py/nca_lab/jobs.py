@@ -1,0 +1,56 @@
+"""The study's jobs: training a group of models with one training solver, and evaluating a chunk
+of models. Each is a small picklable object run by executor.run_jobs (here, in local worker
+processes or on a Dask cluster), and each is idempotent: a finished job's output is reused.
+
+Keys: a trained model's folder records the inputs it was trained from (inputs.json: every
+training setting but the ones a resume may change); a folder holding another model's inputs is
+an error, never silently reused. Evaluation results are keyed by the model's weights and every
+setting that affects them (evaluate.py).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .evaluate import EvalConfig, evaluate_models
+from .train import RESUME_FREE, TrainConfig, checkpoint_path, train_many
+
+
+def training_inputs(cfg: TrainConfig) -> dict:
+    return json.loads(json.dumps({k: v for k, v in asdict(cfg).items() if k not in RESUME_FREE}))
+
+
+@dataclass
+class TrainJob:
+    """K textures with one training solver, trained as one batched computation (train_many)."""
+
+    cfgs: list[TrainConfig]
+
+    def run(self) -> list[str]:
+        """The models' export folders; trains (or resumes) only the unfinished ones."""
+        todo, resume = [], []
+        for cfg in self.cfgs:
+            run_dir = Path(cfg.out_dir)
+            record = run_dir / "inputs.json"
+            if record.exists() and json.loads(record.read_text()) != training_inputs(cfg):
+                raise ValueError(f"{run_dir} holds a model trained with other settings (see its inputs.json); choose another --out or remove it")
+            if not (run_dir / "export" / "model.json").exists():
+                run_dir.mkdir(parents=True, exist_ok=True)
+                record.write_text(json.dumps(training_inputs(cfg), indent=1))
+                todo.append(cfg)
+                resume.append(checkpoint_path(run_dir).exists())
+        if todo:
+            train_many(todo, resume)
+        return [str(Path(c.out_dir) / "export") for c in self.cfgs]
+
+
+@dataclass
+class EvalJob:
+    """A chunk of models x every test solver and dt (evaluate_models: one batched rollout per point)."""
+
+    cfg: EvalConfig
+
+    def run(self) -> list[dict]:
+        return evaluate_models(self.cfg)
