@@ -88,57 +88,69 @@ def _check(cfg: EvalConfig) -> None:
 def run_points(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, dt: float, cfg: EvalConfig) -> list[PointResult]:
     """One (test solver, dt) point for K models at once: cfg.runs runs of each, one batched
     rollout ([K*runs, C, H, W], model-major), each model scored against its own target with its
-    own generator, so every model's result is the one it gets evaluated alone."""
+    own generator, so every model's result is the one it gets evaluated alone. A model whose
+    runs have all diverged leaves the batch (alone, its rollout would stop there)."""
     tableau = get_tableau(solver)
     k_models, runs = len(stack), cfg.runs
     steps = max(1, round(cfg.horizon / dt))
     window_start = max(0, round((cfg.horizon - cfg.window) / dt))
     sample_every = max(1, round(cfg.loss_every / dt))
     x = torch.cat([m.seed(cfg.seed, runs, cfg.size, cfg.size) for m in stack.models]).contiguous(memory_format=torch.channels_last)
-    n = k_models * runs
-    alive = torch.ones(n, dtype=torch.bool, device=x.device)
-    diverged_step = torch.zeros(n, dtype=torch.long, device=x.device)  # 0 while alive
-    max_abs = torch.zeros(n, device=x.device)
-    totals, counts = torch.zeros(n, device=x.device), 0
+    dev = x.device
+    # Bookkeeping per run of every model ([K, runs]); x holds the runs of the models in `active`.
+    alive = torch.ones(k_models, runs, dtype=torch.bool, device=dev)
+    diverged_step = torch.zeros(k_models, runs, dtype=torch.long, device=dev)  # 0 while alive
+    max_abs = torch.zeros(k_models, runs, device=dev)
+    totals, counts = torch.zeros(k_models, runs, device=dev), 0
+    rgb: list[torch.Tensor | None] = [None] * k_models  # run 0's final picture, once known
+    active = list(range(k_models))
     gens = [torch.Generator().manual_seed(cfg.seed) for _ in range(k_models)]  # the loss's feature sampling, reproducible
     for step in range(1, steps + 1):
         x = stack.step(x, tableau, dt)
-        peak = x.abs().amax(dim=(1, 2, 3))
-        bad = alive & ~(peak <= cfg.divergence_bound)  # ~(<=) also catches NaN
-        diverged_step = torch.where(bad, step, diverged_step)
-        alive &= ~bad
-        # Park diverged runs at zero so inf/NaN arithmetic does not slow the batch (no host sync).
+        peak = x.abs().amax(dim=(1, 2, 3)).view(len(active), runs)
+        bad = alive[active] & ~(peak <= cfg.divergence_bound)  # ~(<=) also catches NaN
+        diverged_step[active] = torch.where(bad, step, diverged_step[active])
+        alive[active] &= ~bad
+        # Park diverged runs at zero so inf/NaN arithmetic does not slow the batch.
         x = torch.where(bad.view(-1, 1, 1, 1), 0.0, x)
-        max_abs = torch.where(alive, torch.maximum(max_abs, peak), max_abs)
+        max_abs[active] = torch.where(alive[active], torch.maximum(max_abs[active], peak), max_abs[active])
         if step > window_start and (step - window_start) % sample_every == 0:
-            totals += _scores(x, alive, loss_fns, gens, runs)
+            totals[active] += _scores(x, alive[active], [loss_fns[k] for k in active], [gens[k] for k in active], runs)
             counts += 1
-        if not alive.any():
-            break
-    if counts == 0:  # a horizon shorter than one sample interval: score the final state
-        totals, counts = _scores(x, alive, loss_fns, gens, runs), 1
-    scores = torch.where(alive, totals / counts, torch.full_like(totals, float("nan"))).cpu()
-    times = [s * dt if s > 0 else None for s in diverged_step.tolist()]
+        keep = alive[active].any(dim=1).tolist()
+        if not all(keep):
+            for k, kept, first in zip(active, keep, x[::runs]):
+                if not kept:
+                    rgb[k] = to_display_rgb(first[None])[0].cpu()
+            active = [k for k, kept in zip(active, keep) if kept]
+            if not active:
+                break
+            x = x.view(len(keep), runs, *x.shape[1:])[torch.tensor(keep, device=dev)].flatten(0, 1).contiguous(memory_format=torch.channels_last)
+            stack = ModelStack([stack.models[i] for i, kept in enumerate(keep) if kept], stack.field_impl)
+    if counts == 0 and active:  # a horizon shorter than one sample interval: score the final state
+        totals[active] = _scores(x, alive[active], [loss_fns[k] for k in active], [gens[k] for k in active], runs)
+        counts = 1
+    for k, first in zip(active, x[::runs]):
+        rgb[k] = to_display_rgb(first[None])[0].cpu()
+    scores = torch.where(alive, totals / max(counts, 1), torch.full_like(totals, float("nan"))).cpu()
+    times = [[s * dt if s > 0 else None for s in row] for row in diverged_step.tolist()]
     peaks = max_abs.cpu().tolist()
-    rgb = to_display_rgb(x[::runs]).cpu()  # run 0 of every model
-    return [
-        PointResult(scores[k * runs : (k + 1) * runs].tolist(), times[k * runs : (k + 1) * runs], peaks[k * runs : (k + 1) * runs], rgb[k].contiguous())
-        for k in range(k_models)
-    ]
+    return [PointResult(scores[k].tolist(), times[k], peaks[k], rgb[k].contiguous()) for k in range(k_models)]
 
 
 def _scores(x: torch.Tensor, alive: torch.Tensor, loss_fns: list[TextureLoss], gens: list[torch.Generator], runs: int) -> torch.Tensor:
-    """Every run's loss against its model's target, from one VGG pass over the models that still
-    have a live run (a model whose runs all diverged is not scored, as it is not when alone)."""
-    live = alive.view(-1, runs).any(dim=1).nonzero().flatten().tolist()
-    out = torch.zeros(x.shape[0], device=x.device)
+    """[models, runs]: every run's loss against its model's target, from one VGG pass over the
+    models that still have a live run (a model whose runs all diverged is not scored, as it is
+    not when alone)."""
+    out = torch.zeros(len(loss_fns), runs, device=x.device)
+    live = alive.any(dim=1).nonzero().flatten().tolist()
     if not live:
         return out
-    states = x if len(live) * runs == x.shape[0] else x.view(-1, runs, *x.shape[1:])[live].flatten(0, 1)
+    states = x if len(live) == len(loss_fns) else x.view(-1, runs, *x.shape[1:])[live].flatten(0, 1)
     feats = loss_fns[0].vgg(to_rgb(states))
     for i, k in enumerate(live):
         part = slice(i * runs, (i + 1) * runs)
-        out[k * runs : (k + 1) * runs] = loss_fns[k].score([f[part] for f in feats], gens[k])
+        out[k] = loss_fns[k].score([f[part] for f in feats], gens[k])
     return out
 
 
