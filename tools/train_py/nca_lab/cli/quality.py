@@ -1,0 +1,30 @@
+"""nca-quality: does every shipped model grow its texture? Each model grown from its seeded noise
+with its training solver, scored against its target next to two references (the noise it starts
+from, the target against itself); pass/fail per model in quality.csv and quality.md, and one
+contact_sheet.png of targets and grown textures."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..quality import QualityConfig, run_quality
+from .common import add_dataclass_flags, config_from_args, run_cli
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="nca-quality", description=__doc__)
+    p.add_argument("models", nargs="*", help="model folders, model.json files or checkpoints (or --manifest)")
+    add_dataclass_flags(p, QualityConfig, skip=("models",))
+    return p
+
+
+def _main() -> None:
+    args = parser().parse_args()
+    rows = run_quality(config_from_args(QualityConfig, args, models=args.models))
+    failed = [r["model"] for r in rows if r["verdict"] != "pass"]
+    summary = f"{len(rows)} models, {len(rows) - len(failed)} pass" + (f", {len(failed)} fail: {', '.join(failed)}" if failed else "")
+    print(f"{summary}; {args.out}/quality.md, quality.csv, contact_sheet.png")
+
+
+def main() -> None:
+    run_cli(_main)
