@@ -1,5 +1,5 @@
 // Opens bench/browser.html in headless Chromium (Debian's /usr/bin/chromium) and runs
-// the browser benchmark there. Flags: ../shared/DESIGN.md section 5.
+// the browser benchmark there. Flags: scripts/chromium-flags.mjs.
 import { relative } from 'node:path';
 import { chromium } from 'playwright-core';
 import { CHROMIUM_PATH, COMMON_FLAGS } from '../scripts/chromium-flags.mjs';

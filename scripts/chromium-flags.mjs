@@ -1,5 +1,7 @@
-// How every script here launches Debian's headless Chromium (../shared/DESIGN.md section 5):
-// the Playwright tests, the browser benchmark and the docs screenshots share these lists.
+// How every script here launches Debian's headless Chromium (apt `chromium`; Playwright cannot
+// download browsers offline, so it runs this executable): the Playwright tests, the browser
+// benchmark and the docs screenshots share these lists. With --enable-unsafe-webgpu,
+// navigator.gpu gives a SwiftShader adapter (isFallbackAdapter true) on a machine without a GPU.
 
 export const CHROMIUM_PATH = process.env.CHROMIUM ?? '/usr/bin/chromium';
 

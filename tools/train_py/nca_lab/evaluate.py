@@ -1,4 +1,4 @@
-"""Evaluation (../shared/DESIGN.md section 3): every model x test solver x dt, N runs from fresh
+"""Evaluation (docs/method.md section 3): every model x test solver x dt, N runs from fresh
 seeds, the loss averaged over the final window.
 
 Divergence criterion. A run is *diverged* as soon as its state holds a non-finite value or any

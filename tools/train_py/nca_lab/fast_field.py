@@ -8,7 +8,7 @@ the [cells x hidden] activations several times per evaluation. Here
 - the rows are processed in chunks small enough for the hidden activations to stay in cache;
 - backward recomputes the hidden activations per chunk (one cheap GEMM) instead of storing
   them, so only the perception rows are kept between forward and backward.
-`tests/test_fast_field.py` checks values and gradients against the plain autograd version.
+`tests/test_model.py` (test_fast_field_*) checks values and gradients against the plain autograd version.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The Noise-NCA of ../shared/DESIGN.md section 1: perception filters, a two-layer MLP field
+"""The Noise-NCA of docs/method.md section 1: perception filters, a two-layer MLP field
 f(s), and one solver step s -> s + dt * (tableau combination of f evaluations).
 
 Parameter names (w1.weight, w1.bias, w2.weight as 1x1 convolutions) follow the official

@@ -1,4 +1,4 @@
-"""Training (../shared/DESIGN.md section 2): a pool of states, random rollouts with the chosen
+"""Training (docs/method.md section 2): a pool of states, random rollouts with the chosen
 solver, the VGG texture loss plus overflow, Adam with per-parameter gradient normalisation.
 
 Checkpoints carry the config, the model, the optimiser, the scheduler, the loss history and
