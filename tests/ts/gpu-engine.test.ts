@@ -4,7 +4,7 @@ import { EngineDestroyedError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { stateToRgba } from '../../src/render-rgba.js';
 import { GOLDEN_FOLDERS, loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
-import { type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { describeGpu, type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 // The WGSL engine on Dawn (software Vulkan) against the PyTorch golden fixtures and the
 // CPU engine. Tolerance 1e-4 max abs error, the same as the CPU engine's: the kernels
@@ -15,7 +15,7 @@ const golden = loadGolden();
 const size = { width: golden.width, height: golden.height, seed: golden.seed };
 const gpuHandle: GpuHandle | null = await getGpu();
 
-describe.skipIf(gpuHandle === null)('WebGPU engine (Dawn)', () => {
+describeGpu('WebGPU engine (Dawn)', gpuHandle, () => {
   let device: GPUDevice;
   let engine: GpuEngine;
 

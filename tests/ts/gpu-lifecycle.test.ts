@@ -5,7 +5,7 @@ import { createEngine } from '../../src/factory.js';
 import { acquireDevice } from '../../src/gpu/device.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 const golden = loadGolden();
 const size = { width: 32, height: 32, seed: 1 };
@@ -41,7 +41,7 @@ describe('capability boundary', () => {
   });
 });
 
-describe.skipIf(gpuHandle === null)('WebGPU engine lifecycle (Dawn)', () => {
+describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
   it('the factory picks WebGPU when an adapter exists, and destroys the device it created', async () => {
     const e = await createEngine({ model: golden.model, onnx: golden.onnx }, { ...size, ...(gpuHandle?.gpu ? { gpu: gpuHandle.gpu } : {}) });
     expect(e).toBeInstanceOf(GpuEngine);

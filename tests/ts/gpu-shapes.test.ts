@@ -1,7 +1,7 @@
-import { afterAll, describe, expect, it } from 'vitest';
+import { afterAll, expect, it } from 'vitest';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { maxAbs, maxAbsDiff } from './helpers/fixtures.js';
-import { getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 import { randomModel, referenceRun } from './helpers/reference.js';
 
 // Model shapes and parameters the golden fixture does not cover, checked against a
@@ -15,7 +15,7 @@ afterAll(async () => {
   await releaseGpu();
 });
 
-describe.skipIf(gpuHandle === null)('WebGPU engine on other model shapes (Dawn)', () => {
+describeGpu('WebGPU engine on other model shapes (Dawn)', gpuHandle, () => {
   it.each([
     [3, 5, 'heun'],
     [5, 7, 'rk4'],

@@ -1,8 +1,14 @@
 import { existsSync } from 'node:fs';
+import { describe, it } from 'vitest';
 import { create, globals } from 'webgpu';
 
 // Real WebGPU in Node through Dawn (npm `webgpu`) on a software Vulkan driver.
-// Tests that need it skip cleanly when no adapter can be had.
+// Suites that need it are declared with describeGpu: without an adapter they fail, unless
+// the person running the tests opts out with NCA_ALLOW_GPU_SKIP=1 (then they skip), so the
+// suite can never pass with the WGSL engine silently untested.
+
+/** The environment variable that lets GPU suites skip when no adapter can be had. */
+export const ALLOW_GPU_SKIP = 'NCA_ALLOW_GPU_SKIP';
 
 const ICDS = [
   // Mesa lavapipe (bookworm-backports' Mesa 25 is accepted by Dawn; Mesa 22 is refused).
@@ -18,6 +24,7 @@ export interface GpuHandle {
 }
 
 let handle: Promise<GpuHandle | null> | undefined;
+let unavailable = 'requestAdapter() returned null';
 
 function pickIcd(): void {
   if (process.env['VK_ICD_FILENAMES']) return;
@@ -32,12 +39,35 @@ export function getGpu(): Promise<GpuHandle | null> {
     Object.assign(globalThis, globals);
     const gpu = create([]);
     const adapter = await gpu.requestAdapter();
-    if (!adapter) return null;
+    if (!adapter) {
+      unavailable = `requestAdapter() returned null (VK_ICD_FILENAMES=${process.env['VK_ICD_FILENAMES'] ?? 'unset'})`;
+      return null;
+    }
     const info = adapter.info;
     const adapterName = [info.vendor, info.architecture, info.device, info.description].filter((s) => s).join(' / ') || 'unknown';
     return { gpu, adapter, adapterName };
-  })().catch(() => null);
+  })().catch((e: unknown) => {
+    unavailable = `Dawn failed: ${String(e)}`;
+    return null;
+  });
   return handle;
+}
+
+/**
+ * describe() for a suite that needs a WebGPU adapter. With one it runs `body`; without one
+ * it is one failing test naming the cause, or, when NCA_ALLOW_GPU_SKIP=1, a skipped suite.
+ */
+export function describeGpu(name: string, gpu: GpuHandle | null, body: () => void): void {
+  if (gpu) describe(name, () => body());
+  else if (process.env[ALLOW_GPU_SKIP] === '1') describe.skip(name, () => body());
+  else {
+    const why = unavailable;
+    describe(name, () => {
+      it('has a WebGPU adapter', () => {
+        throw new Error(`no WebGPU adapter: ${why}. Install a Vulkan driver (scripts/setup-browser.sh) or set ${ALLOW_GPU_SKIP}=1 to skip the GPU tests`);
+      });
+    });
+  }
 }
 
 /** A fresh device (an adapter can create only one device, so each gets its own adapter). */
