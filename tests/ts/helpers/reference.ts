@@ -9,9 +9,9 @@ import { type SolverName, TABLEAUX } from '../../../src/tableaux.js';
 // formulas, for model shapes the golden fixture does not cover (channels not a
 // multiple of 4, other hidden sizes) and for per-pixel dt maps.
 
-const SOBEL_X = [-1, 0, 1, -2, 0, 2, -1, 0, 1];
-const SOBEL_Y = [-1, -2, -1, 0, 0, 0, 1, 2, 1];
-const transpose3 = (k: readonly number[]): number[] => [0, 3, 6, 1, 4, 7, 2, 5, 8].map((i) => k[i] ?? 0);
+export const SOBEL_X = [-1, 0, 1, -2, 0, 2, -1, 0, 1];
+export const SOBEL_Y = [-1, -2, -1, 0, 0, 0, 1, 2, 1];
+export const transpose3 = (k: readonly number[]): number[] => [0, 3, 6, 1, 4, 7, 2, 5, 8].map((i) => k[i] ?? 0);
 
 export function referenceField(m: NcaModel, s: Float32Array, H: number, W: number, invDx: Float32Array, invDy: Float32Array): Float32Array {
   const C = m.channels;

@@ -1,6 +1,7 @@
-"""Golden fixtures for the TypeScript engines (tests/fixtures/README.md): the tableaux, noise test
-vectors, and PyTorch states after k steps of every solver at several dt and grid spacings, for
-the default Laplacian split (golden/) and, at dx != dy where it differs, the noise-nca one."""
+"""Golden fixtures for the TypeScript engines (tests/fixtures/README.md): the constants contract,
+the tableaux, noise test vectors, and PyTorch states after k steps of every solver at several dt
+and grid spacings, for the default Laplacian split (golden/) and, at dx != dy where it differs,
+the noise-nca one."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .model import NCAConfig, NoiseNCA
+from .evaluate import DEFAULT_DIVERGENCE_BOUND
+from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
 from .noise import pcg_hash, seeded_state_numpy
 from .solvers import TABLEAUX
@@ -28,6 +30,29 @@ GOLDEN_SETS = {
     "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC),
     "golden-noise-nca": ("noise-nca", ANISOTROPIC),
 }
+
+
+# What model_format.load_model_document accepts (inclusive ranges); tests/test_constants.py checks it.
+MODEL_LIMITS = {"channels": [3, 64], "hidden": [1, 1024]}
+
+
+def constants() -> dict:
+    """The numbers both sides must agree on (constants.json): each test suite checks its own
+    definitions against this file instead of copying them."""
+    raw = {split: raw_stencils(split) for split in LAPLACIAN_SPLITS}
+    grid = lambda t: t.tolist()  # noqa: E731
+    return {
+        "version": 1,
+        "divergence_bound": DEFAULT_DIVERGENCE_BOUND,
+        "model_limits": MODEL_LIMITS,
+        "default_laplacian_split": NCAConfig.laplacian_split,
+        "filters": list(FILTER_NAMES),
+        # The four 3x3 stencils at dx = dy = 1 (row = y downwards, cross-correlation).
+        "stencils": dict(zip(FILTER_NAMES, (grid(k) for k in perception_stencils(1.0, 1.0)))),
+        "laplacian_splits": {split: {"lap_x": grid(r[3]), "lap_y": grid(r[4])} for split, r in raw.items()},
+        "solvers": list(TABLEAUX),  # tableau order (the demo's picker lists a texture's models in it)
+        "tableaux": {name: t.to_json() for name, t in TABLEAUX.items()},
+    }
 
 
 def golden_model(laplacian_split: str = "separable") -> NoiseNCA:
@@ -62,7 +87,7 @@ def golden_cases(model: NoiseNCA, initial: torch.Tensor, settings: list[tuple]) 
 def write_fixtures(out: str | Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    written = [_write(out / "constants.json", constants())]
 
     tableaux = {"version": 1, "tableaux": {name: t.to_json() for name, t in TABLEAUX.items()}}
     written.append(_write(out / "tableaux.json", tableaux))
