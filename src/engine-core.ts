@@ -1,9 +1,9 @@
-import type { DivergedEvent, EngineEvents, EngineOptions } from './engine.js';
+import type { DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
 import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
 import { EngineConfigError, EngineDestroyedError } from './errors.js';
 import { Emitter } from './events.js';
 import type { NcaModel } from './model.js';
-import { checkSeed, type ScalarOrMap, snapshot } from './params.js';
+import { checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
 import { planStep, type StepPlan } from './solver.js';
 import { isSolverName, type SolverName, TABLEAUX } from './tableaux.js';
 
@@ -14,22 +14,61 @@ export function defaultSolver(model: NcaModel): SolverName {
 }
 
 /**
- * What both engines share: options, the current plan, events, the divergence latch,
- * the work queue (so steps, resets and reads run in call order) and the destroyed state.
+ * What an engine kind supplies: the state, the kernels that advance it, and their settings.
+ * EngineCore validates every input and calls these only from its work queue (the setters
+ * too), one call at a time, so a backend never sees a setting change inside a step.
  */
-export abstract class EngineCore {
+export interface EngineBackend {
+  /** Installs a step plan (a valid tableau's). */
+  setPlan(plan: StepPlan): void;
+  /** dt as a validated H x W map of positive values. */
+  setDt(dt: Float32Array): void;
+  /** Grid spacings (validated: positive scalars or H x W maps of positive values). */
+  setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
+  /**
+   * Advances n steps with the installed plan; then, when `check` is set, looks for
+   * divergence (|s| > the bound, or a non-finite value) and returns its reason, else null.
+   */
+  run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null>;
+  /** Replaces the state with the seeded noise of `seed` (docs/noise.md). */
+  seed(seed: number): void;
+  /** The state as C x H x W float32. */
+  read(): Promise<Float32Array>;
+  /** Replaces the state with a C x H x W float32 array (the backend may keep it). */
+  write(state: Float32Array): void;
+  /** Resolves when the work handed over so far has finished. */
+  flush(): Promise<void>;
+  /** Draws the current state into a canvas (outside the queue: it shows the latest state). */
+  render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView): void;
+  /** Throws when the backend cannot run work any more (the GPU: device lost). */
+  check(): void;
+  /** Frees everything; `idle` resolves once queued work has finished. Called once. */
+  destroy(idle: Promise<unknown>): void;
+}
+
+/**
+ * Every public method of NcaEngine, written once over an EngineBackend: options, the
+ * current plan and dt, events, the divergence latch, the work queue (steps, resets, reads,
+ * writes and settings run in call order) and the destroyed state. CpuEngine and GpuEngine
+ * only build their backend and call attach().
+ */
+export abstract class EngineCore implements NcaEngine {
+  abstract readonly backend: 'webgpu' | 'cpu';
   readonly channels: number;
   readonly width: number;
   readonly height: number;
   protected readonly events = new Emitter<EngineEvents>();
   protected readonly divergenceBound: number;
-  protected plan!: StepPlan;
-  protected seed: number;
-  protected stepCount = 0;
-  protected isDestroyed = false;
+  private impl!: EngineBackend;
+  private plan!: StepPlan;
+  private seedValue: number;
+  private stepCount = 0;
+  private isDestroyed = false;
   private dtValue: ScalarOrMap = 1;
   private divergedLatch = false;
   private queue: Promise<unknown> = Promise.resolve();
+  /** A setting that failed to apply in the queue; the next queued call reports it. */
+  private settingError: { error: unknown } | undefined;
 
   protected constructor(
     protected readonly model: NcaModel,
@@ -38,9 +77,25 @@ export abstract class EngineCore {
     this.channels = model.channels;
     this.width = options.width;
     this.height = options.height;
-    this.seed = checkSeed(options.seed ?? 0);
+    this.seedValue = checkSeed(options.seed ?? 0);
     this.divergenceBound = options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND;
     if (!(this.divergenceBound > 0)) throw new EngineConfigError('divergenceBound', `must be > 0, got ${this.divergenceBound}`);
+  }
+
+  /**
+   * Called once by the subclass constructor: installs the options' solver, dt and spacing
+   * and seeds the state. On failure the caller frees the backend.
+   */
+  protected attach(impl: EngineBackend, options: EngineOptions): void {
+    this.impl = impl;
+    this.plan = this.planFor(options.solver ?? defaultSolver(this.model));
+    impl.setPlan(this.plan);
+    const dt = options.dt ?? 1;
+    impl.setDt(this.dtMap(dt));
+    this.dtValue = snapshot(dt);
+    const [dx, dy] = this.spacing(options.dx ?? 1, options.dy ?? 1);
+    impl.setSpacing(dx, dy);
+    impl.seed(this.seedValue);
   }
 
   get solver(): SolverName {
@@ -60,69 +115,138 @@ export abstract class EngineCore {
     return this.events.on(type, listener);
   }
 
-  /** Validates a solver name and returns its plan (the engine installs it). */
-  protected planFor(solver: SolverName): StepPlan {
+  step(n = 1): Promise<void> {
+    this.usable('step');
+    if (!Number.isInteger(n) || n < 0) throw new EngineConfigError('n', `must be a non-negative integer, got ${n}`);
+    return this.enqueue(async () => {
+      const reason = await this.impl.run(n, !this.divergedLatch);
+      this.stepCount += n;
+      if (reason !== null) this.reportDivergence(reason, this.stepCount);
+    });
+  }
+
+  reset(seed?: number): Promise<void> {
+    this.usable('reset');
+    if (seed !== undefined) this.seedValue = checkSeed(seed);
+    const s = this.seedValue;
+    return this.enqueue(() => {
+      this.impl.seed(s);
+      this.stepCount = 0;
+      this.divergedLatch = false;
+      return this.impl.flush();
+    });
+  }
+
+  readState(): Promise<Float32Array> {
+    this.usable('readState');
+    return this.enqueue(() => this.impl.read());
+  }
+
+  writeState(state: Float32Array): Promise<void> {
+    this.usable('writeState');
+    const n = this.channels * this.width * this.height;
+    if (state.length !== n) throw new EngineConfigError('state', `must hold ${n} values (C x H x W), got ${state.length}`);
+    const copy = state.slice();
+    return this.enqueue(() => {
+      this.impl.write(copy);
+      return this.impl.flush();
+    });
+  }
+
+  /** Validated now; takes effect after the work queued before it (a step in flight keeps its solver). */
+  setSolver(solver: SolverName): void {
+    const plan = this.planFor(solver);
+    this.plan = plan;
+    this.enqueueSetting(() => this.impl.setPlan(plan));
+  }
+
+  /** Validated now; takes effect after the work queued before it (a step in flight keeps its dt). */
+  setDt(dt: ScalarOrMap): void {
+    this.alive('setDt');
+    const map = this.dtMap(dt);
+    this.dtValue = snapshot(dt);
+    this.enqueueSetting(() => this.impl.setDt(map));
+  }
+
+  /** Validated now; takes effect after the work queued before it. */
+  setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
+    this.alive('setSpacing');
+    const [x, y] = this.spacing(dx, dy);
+    this.enqueueSetting(() => this.impl.setSpacing(x, y));
+  }
+
+  /** Draws the latest state: a 'webgpu' canvas for the WebGPU engine, a '2d' one for the CPU engine. */
+  render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView = { kind: 'rgb' }): void {
+    this.usable('render');
+    this.impl.render(canvas, view);
+  }
+
+  destroy(): void {
+    if (this.isDestroyed) return;
+    this.isDestroyed = true;
+    this.events.clear();
+    this.impl.destroy(this.queue);
+  }
+
+  private planFor(solver: SolverName): StepPlan {
     this.alive('setSolver');
     if (!isSolverName(solver)) throw new EngineConfigError('solver', `unknown solver ${JSON.stringify(solver)}`);
     return planStep(TABLEAUX[solver]);
   }
 
-  protected rememberDt(dt: ScalarOrMap): void {
-    this.dtValue = snapshot(dt);
+  private dtMap(dt: ScalarOrMap): Float32Array {
+    return expandPositive(dt, 'dt', this.width, this.height);
   }
 
-  protected checkStepCount(n: number): void {
-    if (!Number.isInteger(n) || n < 0) throw new EngineConfigError('n', `must be a non-negative integer, got ${n}`);
-  }
-
-  /** writeState's input must be a whole C x H x W state. */
-  protected checkStateLength(state: Float32Array): void {
-    const n = this.channels * this.width * this.height;
-    if (state.length !== n) throw new EngineConfigError('state', `must hold ${n} values (C x H x W), got ${state.length}`);
-  }
-
-  protected resetSeed(seed: number | undefined): void {
-    if (seed !== undefined) this.seed = checkSeed(seed);
-  }
-
-  /** Clears the step count and the divergence latch after a re-seed. */
-  protected afterReset(): void {
-    this.stepCount = 0;
-    this.divergedLatch = false;
+  /** Checks both spacings and returns copies (a map the caller changes later does not leak in). */
+  private spacing(dx: ScalarOrMap, dy: ScalarOrMap): [ScalarOrMap, ScalarOrMap] {
+    const check = (v: ScalarOrMap, name: string): ScalarOrMap => {
+      if (typeof v !== 'number') return expandPositive(v, name, this.width, this.height);
+      expandPositive(v, name, 1, 1);
+      return v;
+    };
+    return [check(dx, 'dx'), check(dy, 'dy')];
   }
 
   /** Emits 'diverged' once per reset. */
-  protected reportDivergence(reason: DivergedEvent['reason'], step: number): void {
+  private reportDivergence(reason: DivergedEvent['reason'], step: number): void {
     if (this.divergedLatch) return;
     this.divergedLatch = true;
     this.events.emit('diverged', { step, reason });
   }
 
-  protected get hasDiverged(): boolean {
-    return this.divergedLatch;
-  }
-
   /** Runs `work` after everything queued before it; a failure does not block later work. */
-  protected enqueue<T>(work: () => Promise<T>): Promise<T> {
+  private enqueue<T>(work: () => Promise<T>): Promise<T> {
     const result = this.queue.then(() => {
       this.usable('queued work');
+      const failed = this.settingError;
+      this.settingError = undefined;
+      if (failed) throw failed.error;
       return work();
     });
     this.queue = result.catch(() => undefined);
     return result;
   }
 
-  /** Resolves when all queued work has finished (successfully or not). */
-  protected idle(): Promise<unknown> {
-    return this.queue;
+  /** A setting applied in queue order; dropped once the engine is destroyed. */
+  private enqueueSetting(apply: () => void): void {
+    this.queue = this.queue.then(() => {
+      if (this.isDestroyed) return;
+      try {
+        apply();
+      } catch (error) {
+        this.settingError = { error };
+      }
+    });
   }
 
-  protected alive(what: string): void {
+  private alive(what: string): void {
     if (this.isDestroyed) throw new EngineDestroyedError(what);
   }
 
-  /** Throws if the engine cannot run work now; the GPU engine adds device loss. */
+  /** Throws if the engine cannot run work now (destroyed, or the backend's own check: device loss). */
   protected usable(what: string): void {
     this.alive(what);
+    this.impl.check();
   }
 }

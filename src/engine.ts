@@ -1,7 +1,7 @@
 import type { ScalarOrMap } from './params.js';
 import type { SolverName } from './tableaux.js';
 
-// The API both engines implement, so a page or widget can hold either one.
+// The API both engines implement (once, in engine-core.ts), so a page or widget can hold either one.
 
 export interface EngineOptions {
   readonly width: number;
@@ -63,9 +63,17 @@ export interface NcaEngine {
   readState(): Promise<Float32Array>;
   /** Replaces the state with a C x H x W float32 array (e.g. cells erased back to noise); keeps the step count. */
   writeState(state: Float32Array): Promise<void>;
+  /** Validated at once; takes effect after the work queued before it (a step in flight keeps its solver). */
   setSolver(solver: SolverName): void;
+  /** Validated at once; takes effect after the work queued before it (a step in flight keeps its dt). */
   setDt(dt: ScalarOrMap): void;
+  /** Validated at once; takes effect after the work queued before it. */
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
+  /**
+   * Draws the latest state (RGB = s[0:3] + 0.5, or one channel as grey), scaled to the canvas.
+   * The WebGPU engine draws through a 'webgpu' context, the CPU engine through a '2d' one.
+   */
+  render(canvas: HTMLCanvasElement | OffscreenCanvas, view?: RenderView): void;
   on<K extends keyof EngineEvents>(type: K, listener: (event: EngineEvents[K]) => void): () => void;
   /** Frees everything the engine created; idempotent. A device passed in is left alive. */
   destroy(): void;

@@ -1,5 +1,5 @@
 import { CpuEngine } from './cpu/cpu-engine.js';
-import type { EngineOptions, NcaEngine, RenderView } from './engine.js';
+import type { EngineOptions, NcaEngine } from './engine.js';
 import { NoAdapterError, OnnxMissingError, WebGPUUnavailableError } from './errors.js';
 import { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
 import type { LoadedModel } from './load.js';
@@ -9,8 +9,8 @@ export interface CreateEngineOptions extends GpuEngineOptions {
   readonly backend?: 'auto' | 'webgpu' | 'cpu';
 }
 
-/** An engine of either kind, with the render entry point both share. */
-export type AnyEngine = NcaEngine & { render(canvas: HTMLCanvasElement | OffscreenCanvas, view?: RenderView): void };
+/** An engine of either kind (NcaEngine includes render; kept as a name for existing imports). */
+export type AnyEngine = NcaEngine;
 
 /**
  * Creates an engine for a loaded model. In 'auto' mode a missing WebGPU or adapter

@@ -1,17 +1,10 @@
-import type { EngineOptions, NcaEngine, RenderView } from '../engine.js';
-import { defaultSolver, EngineCore } from '../engine-core.js';
-import { DeviceLostError, EngineConfigError } from '../errors.js';
+import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine.js';
+import { EngineCore } from '../engine-core.js';
 import type { NcaModel } from '../model.js';
-import { checkGrid, expandPositive, type ScalarOrMap } from '../params.js';
-import { viewChannel } from '../render-rgba.js';
-import { runSteps, type StepBackend } from '../solver.js';
-import { type SolverName, TABLEAUX } from '../tableaux.js';
+import { checkGrid } from '../params.js';
 import { acquireDevice } from './device.js';
-import { encodeParams, entries, MAX_COMBINE_TERMS } from './layout.js';
-import { interleave2, packState, packW1, packW2t, unpackState } from './pack.js';
-import { DEFAULT_TUNABLES, getPipelines, type KernelPipelines, type Tunables } from './pipelines.js';
-import { GpuResources } from './resources.js';
-import { channelQuads } from './shader-source.js';
+import { GpuBackend, type GpuHooks } from './gpu-backend.js';
+import type { Tunables } from './pipelines.js';
 
 export interface GpuEngineOptions extends EngineOptions {
   /** Use this device; the engine then never destroys it. */
@@ -21,108 +14,20 @@ export interface GpuEngineOptions extends EngineOptions {
   readonly tunables?: Tunables;
 }
 
-const MAX_STAGES = Math.max(...Object.values(TABLEAUX).map((t) => t.b.length));
-// Uniform blocks of the combine ops share one buffer, one 256-byte slot each
-// (minUniformBufferOffsetAlignment is at most 256).
-const UNIFORM_SLOT = 256;
-
-/** The WGSL engine: fused field kernel, stage-combination kernel, seeding, render, divergence check. */
-export class GpuEngine extends EngineCore implements NcaEngine {
+/** The WGSL engine (gpu-backend.ts): fused field kernel, stage-combination kernel, seeding, render, divergence check. */
+export class GpuEngine extends EngineCore {
   readonly backend = 'webgpu' as const;
   readonly device: GPUDevice;
-  private readonly res: GpuResources;
-  private readonly pipelines: KernelPipelines;
-  private readonly c4: number;
-  private readonly bytesPerState: number;
-  /** Distance between the stages' k in the k buffer, in vec4 (binding offsets must be aligned). */
-  private readonly kStride: number;
-  private readonly buffers: {
-    readonly states: readonly [GPUBuffer, GPUBuffer];
-    readonly stage: GPUBuffer;
-    readonly k: GPUBuffer;
-    readonly w1: GPUBuffer;
-    readonly b1: GPUBuffer;
-    readonly w2t: GPUBuffer;
-    readonly spacing: GPUBuffer;
-    readonly dt: GPUBuffer;
-    readonly fieldParams: GPUBuffer;
-    readonly combineParams: GPUBuffer;
-    readonly seedParams: GPUBuffer;
-    readonly checkParams: GPUBuffer;
-    readonly renderParams: GPUBuffer;
-    readonly flag: GPUBuffer;
-    readonly flagRead: GPUBuffer;
-  };
-  /** Uniform slot of each combine op of the plan, by op index. */
-  private combineSlots: number[] = [];
-  private readonly tunables: Tunables;
-  private bindGroups = new Map<string, GPUBindGroup>();
-  /** Which of the two state buffers holds the current state. */
-  private current = 0;
-  private lost: DeviceLostError | undefined;
-  private readonly contexts = new WeakMap<object, { context: GPUCanvasContext; format: GPUTextureFormat }>();
-  private readonly onError = (e: Event): void => {
-    const err = (e as GPUUncapturedErrorEvent).error;
-    this.events.emit('gpuerror', { message: err?.message ?? 'unknown GPU error' });
-  };
 
   private constructor(
-    device: GPUDevice,
-    private readonly ownsDevice: boolean,
+    private readonly gpu: GpuBackend,
     readonly adapterName: string,
     model: NcaModel,
     options: GpuEngineOptions,
   ) {
     super(model, options);
-    this.device = device;
-    this.c4 = channelQuads(model.channels);
-    const cells = this.width * this.height;
-    this.bytesPerState = cells * this.c4 * 16;
-    const align = device.limits.minStorageBufferOffsetAlignment;
-    this.kStride = (Math.ceil(this.bytesPerState / align) * align) / 16;
-    const maxBinding = Math.min(device.limits.maxStorageBufferBindingSize, device.limits.maxBufferSize);
-    if (this.kStride * 16 * MAX_STAGES > maxBinding) {
-      throw new EngineConfigError('width', `a ${this.width} x ${this.height} grid exceeds this device's storage buffer limit`);
-    }
-    this.tunables = options.tunables ?? DEFAULT_TUNABLES;
-    this.pipelines = getPipelines(device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, this.tunables);
-    this.res = new GpuResources(device);
-    const S = GPUBufferUsage.STORAGE;
-    const U = GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST;
-    const res = this.res;
-    this.buffers = {
-      states: [
-        res.buffer('nca state A', this.bytesPerState, S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST),
-        res.buffer('nca state B', this.bytesPerState, S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST),
-      ],
-      stage: res.buffer('nca stage input', this.bytesPerState, S),
-      k: res.buffer('nca stage derivatives k', this.kStride * 16 * MAX_STAGES, S),
-      w1: res.data('nca w1', packW1(model), S),
-      b1: res.data('nca b1', model.b1, S),
-      w2t: res.data('nca w2t', packW2t(model), S),
-      spacing: res.buffer('nca inverse spacing', cells * 8, S | GPUBufferUsage.COPY_DST),
-      dt: res.buffer('nca dt map', cells * 4, S | GPUBufferUsage.COPY_DST),
-      fieldParams: res.buffer('nca field params', 16, U),
-      combineParams: res.buffer('nca combine params', UNIFORM_SLOT * (2 * MAX_STAGES), U),
-      seedParams: res.buffer('nca seed params', 16, U),
-      checkParams: res.buffer('nca check params', 16, U),
-      renderParams: res.buffer('nca render params', 32, U),
-      flag: res.buffer('nca divergence flag', 4, S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST),
-      flagRead: res.buffer('nca divergence flag readback', 4, GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST),
-    };
-    const q = device.queue;
-    q.writeBuffer(this.buffers.fieldParams, 0, encodeParams('field', { width: this.width, height: this.height }));
-    q.writeBuffer(this.buffers.checkParams, 0, encodeParams('check', { width: this.width, height: this.height, bound: this.divergenceBound }));
-    this.setSolver(options.solver ?? defaultSolver(model));
-    this.setDt(options.dt ?? 1);
-    this.setSpacing(options.dx ?? 1, options.dy ?? 1);
-    device.addEventListener('uncapturederror', this.onError);
-    void device.lost.then((info) => {
-      if (this.isDestroyed && this.ownsDevice) return;
-      this.lost = new DeviceLostError(info.reason, info.message);
-      this.events.emit('devicelost', { reason: info.reason, message: info.message });
-    });
-    this.seedState();
+    this.device = gpu.device;
+    this.attach(gpu, options);
   }
 
   /** Creates the engine on `options.device`, or on a new device from `options.gpu` / navigator.gpu. */
@@ -130,251 +35,37 @@ export class GpuEngine extends EngineCore implements NcaEngine {
     checkGrid(options.width, options.height);
     const owns = options.device === undefined;
     const { device, adapterName } = options.device ? { device: options.device, adapterName: 'external device' } : await acquireDevice(options.gpu);
+    let gpu: GpuBackend | undefined;
+    // The engine exists only once the backend does; until then its events go nowhere.
+    let engine: GpuEngine | undefined;
+    const hooks: GpuHooks = {
+      gpuerror: (e) => engine?.emit('gpuerror', e),
+      devicelost: (e) => engine?.emit('devicelost', e),
+    };
     try {
-      return new GpuEngine(device, owns, adapterName, model, options);
+      const grid = { width: options.width, height: options.height, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND };
+      gpu = new GpuBackend(device, owns, model, options.tunables ? { ...grid, tunables: options.tunables } : grid, hooks);
+      engine = new GpuEngine(gpu, adapterName, model, options);
+      return engine;
     } catch (e) {
-      if (owns) device.destroy();
+      if (gpu) gpu.destroy(Promise.resolve());
+      else if (owns) device.destroy();
       throw e;
     }
-  }
-
-  setSolver(solver: SolverName): void {
-    const plan = this.planFor(solver);
-    let slot = 0;
-    const slots: number[] = [];
-    for (const op of plan.ops) {
-      slots.push(slot);
-      if (op.kind !== 'combine') continue;
-      if (op.terms.length > MAX_COMBINE_TERMS) throw new EngineConfigError('solver', `more than ${MAX_COMBINE_TERMS} terms in one combination`);
-      const coef = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.coef ?? 0);
-      const stage = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.stage ?? 0);
-      const params = encodeParams('combine', { width: this.width, height: this.height, n_terms: op.terms.length, k_stride: this.kStride, coef, stage });
-      this.device.queue.writeBuffer(this.buffers.combineParams, slot * UNIFORM_SLOT, params);
-      slot++;
-    }
-    this.plan = plan;
-    this.combineSlots = slots;
-    // Bind groups name combine slots by op index, which changes with the plan.
-    this.bindGroups.clear();
-  }
-
-  setDt(dt: ScalarOrMap): void {
-    this.alive('setDt');
-    const map = expandPositive(dt, 'dt', this.width, this.height);
-    this.device.queue.writeBuffer(this.buffers.dt, 0, map);
-    this.rememberDt(dt);
-  }
-
-  setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
-    this.alive('setSpacing');
-    const inv = (v: ScalarOrMap, name: string): Float32Array => expandPositive(v, name, this.width, this.height, (x) => 1 / x);
-    this.device.queue.writeBuffer(this.buffers.spacing, 0, interleave2(inv(dx, 'dx'), inv(dy, 'dy')));
-  }
-
-  step(n = 1): Promise<void> {
-    this.usable('step');
-    this.checkStepCount(n);
-    return this.enqueue(async () => {
-      const encoder = this.device.createCommandEncoder({ label: `nca step x${n}` });
-      encoder.clearBuffer(this.buffers.flag);
-      const pass = encoder.beginComputePass({ label: 'nca steps' });
-      const backend = this.encodeBackend(pass);
-      // The backend never returns a promise, so this runs synchronously.
-      void runSteps(this.plan, n, backend);
-      this.dispatch(pass, 'check', this.group('check', this.current));
-      pass.end();
-      encoder.copyBufferToBuffer(this.buffers.flag, 0, this.buffers.flagRead, 0, 4);
-      this.device.queue.submit([encoder.finish()]);
-      this.stepCount += n;
-      const steps = this.stepCount;
-      await this.buffers.flagRead.mapAsync(GPUMapMode.READ);
-      const flag = new Uint32Array(this.buffers.flagRead.getMappedRange())[0] ?? 0;
-      this.buffers.flagRead.unmap();
-      if (flag !== 0) this.reportDivergence(flag & 1 ? 'nonfinite' : 'overflow', steps);
-    });
-  }
-
-  reset(seed?: number): Promise<void> {
-    this.usable('reset');
-    this.resetSeed(seed);
-    return this.enqueue(() => {
-      this.seedState();
-      this.afterReset();
-      return this.device.queue.onSubmittedWorkDone();
-    });
-  }
-
-  readState(): Promise<Float32Array> {
-    this.usable('readState');
-    return this.enqueue(async () => {
-      const staging = this.device.createBuffer({ label: 'nca readState staging', size: this.bytesPerState, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
-      try {
-        const encoder = this.device.createCommandEncoder({ label: 'nca readState' });
-        encoder.copyBufferToBuffer(this.currentState(), 0, staging, 0, this.bytesPerState);
-        this.device.queue.submit([encoder.finish()]);
-        await staging.mapAsync(GPUMapMode.READ);
-        const packed = new Float32Array(staging.getMappedRange().slice(0));
-        staging.unmap();
-        return unpackState(packed, this.channels, this.width * this.height);
-      } finally {
-        staging.destroy();
-      }
-    });
-  }
-
-  writeState(state: Float32Array): Promise<void> {
-    this.usable('writeState');
-    this.checkStateLength(state);
-    const packed = packState(state, this.channels, this.width * this.height);
-    return this.enqueue(() => {
-      this.device.queue.writeBuffer(this.currentState(), 0, packed);
-      return this.device.queue.onSubmittedWorkDone();
-    });
-  }
-
-  /** Draws into a canvas through a 'webgpu' context (configured on first use). */
-  render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView = { kind: 'rgb' }): void {
-    this.usable('render');
-    let entry = this.contexts.get(canvas);
-    if (!entry) {
-      const context = canvas.getContext('webgpu') as GPUCanvasContext | null;
-      if (!context) throw new EngineConfigError('canvas', 'has no webgpu context (is it already used for 2d?)');
-      const gpu = (globalThis as { navigator?: { gpu?: GPU } }).navigator?.gpu;
-      const format = gpu?.getPreferredCanvasFormat() ?? 'rgba8unorm';
-      context.configure({ device: this.device, format, alphaMode: 'opaque' });
-      entry = { context, format };
-      this.contexts.set(canvas, entry);
-    }
-    this.renderTo(entry.context.getCurrentTexture(), view);
   }
 
   /** Draws into any texture with RENDER_ATTACHMENT usage (offscreen, tests). */
   renderTo(texture: GPUTexture, view: RenderView = { kind: 'rgb' }): void {
     this.usable('renderTo');
-    const channel = viewChannel(view, this.channels);
-    const params = encodeParams('render', {
-      width: this.width,
-      height: this.height,
-      mode: view.kind === 'rgb' ? 0 : 1,
-      channel,
-      target_width: texture.width,
-      target_height: texture.height,
-    });
-    this.device.queue.writeBuffer(this.buffers.renderParams, 0, params);
-    const encoder = this.device.createCommandEncoder({ label: 'nca render' });
-    const pass = encoder.beginRenderPass({
-      label: 'nca render pass',
-      colorAttachments: [{ view: texture.createView({ label: 'nca render target view' }), loadOp: 'clear', storeOp: 'store', clearValue: [0, 0, 0, 1] }],
-    });
-    pass.setPipeline(this.pipelines.render(texture.format));
-    pass.setBindGroup(0, this.group('render', this.current));
-    pass.draw(3);
-    pass.end();
-    this.device.queue.submit([encoder.finish()]);
-  }
-
-  destroy(): void {
-    if (this.isDestroyed) return;
-    this.isDestroyed = true;
-    this.events.clear();
-    this.device.removeEventListener('uncapturederror', this.onError);
-    this.bindGroups.clear();
-    this.res.destroyAll();
-    if (this.ownsDevice) this.device.destroy();
+    this.gpu.renderTo(texture, view);
   }
 
   /** Live GPU buffers this engine owns (for leak checks). */
   get liveBuffers(): number {
-    return this.res.live;
+    return this.gpu.liveBuffers;
   }
 
-  private currentState(): GPUBuffer {
-    return this.current === 0 ? this.buffers.states[0] : this.buffers.states[1];
-  }
-
-  private seedState(): void {
-    this.current = 0;
-    this.device.queue.writeBuffer(
-      this.buffers.seedParams,
-      0,
-      encodeParams('seed', { width: this.width, height: this.height, seed: this.seed, noise_level: this.model.noiseLevel }),
-    );
-    const encoder = this.device.createCommandEncoder({ label: 'nca seed' });
-    const pass = encoder.beginComputePass({ label: 'nca seed pass' });
-    this.dispatch(pass, 'seed', this.group('seed', 0));
-    pass.end();
-    this.device.queue.submit([encoder.finish()]);
-  }
-
-  private encodeBackend(pass: GPUComputePassEncoder): StepBackend {
-    return {
-      field: (op, opIndex) => {
-        this.dispatch(pass, 'field', this.group('field', this.current, opIndex, op.input === 'stage' ? 'stage' : 'state', op.stage));
-      },
-      combine: (op, opIndex) => {
-        this.dispatch(pass, 'combine', this.group('combine', this.current, this.combineSlots[opIndex] ?? 0, op.target));
-      },
-      endStep: () => {
-        this.current = 1 - this.current;
-      },
-    };
-  }
-
-  private dispatch(pass: GPUComputePassEncoder, kernel: 'field' | 'combine' | 'seed' | 'check', group: GPUBindGroup): void {
-    const [wx, wy] = this.tunables.workgroup;
-    pass.setPipeline(this.pipelines.compute(kernel));
-    pass.setBindGroup(0, group);
-    pass.dispatchWorkgroups(Math.ceil(this.width / wx), Math.ceil(this.height / wy));
-  }
-
-  /** Bind groups are immutable, so each distinct (kernel, parity, op) one is made once. */
-  private group(kernel: 'field' | 'combine' | 'seed' | 'check' | 'render', parity: number, slot = 0, which = '', stage = 0): GPUBindGroup {
-    const key = `${kernel}:${parity}:${slot}:${which}:${stage}`;
-    const cached = this.bindGroups.get(key);
-    if (cached) return cached;
-    const b = this.buffers;
-    const cur = b.states[parity] ?? b.states[0];
-    const other = b.states[1 - parity] ?? b.states[1];
-    const whole = (buffer: GPUBuffer): GPUBufferBinding => ({ buffer });
-    let resources: GPUBindGroupEntry[];
-    switch (kernel) {
-      case 'field':
-        resources = entries('field', {
-          params: whole(b.fieldParams),
-          state: whole(which === 'stage' ? b.stage : cur),
-          w1: whole(b.w1),
-          b1: whole(b.b1),
-          w2t: whole(b.w2t),
-          spacing: whole(b.spacing),
-          k_out: { buffer: b.k, offset: stage * this.kStride * 16, size: this.bytesPerState },
-        });
-        break;
-      case 'combine':
-        resources = entries('combine', {
-          params: { buffer: b.combineParams, offset: slot * UNIFORM_SLOT, size: 80 },
-          base: whole(cur),
-          k: whole(b.k),
-          dt: whole(b.dt),
-          out: whole(which === 'stage' ? b.stage : other),
-        });
-        break;
-      case 'seed':
-        resources = entries('seed', { params: whole(b.seedParams), state: whole(cur) });
-        break;
-      case 'check':
-        resources = entries('check', { params: whole(b.checkParams), state: whole(cur), flag: whole(b.flag) });
-        break;
-      case 'render':
-        resources = entries('render', { params: whole(b.renderParams), state: whole(cur) });
-        break;
-    }
-    const group = this.device.createBindGroup({ label: `nca ${key}`, layout: this.pipelines.layouts[kernel], entries: resources });
-    this.bindGroups.set(key, group);
-    return group;
-  }
-
-  protected override usable(what: string): void {
-    super.usable(what);
-    if (this.lost) throw this.lost;
+  private emit<K extends keyof EngineEvents>(type: K, event: EngineEvents[K]): void {
+    this.events.emit(type, event);
   }
 }

@@ -1,4 +1,4 @@
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { afterAll, beforeAll, describe, expect, it, vi } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError, EngineDestroyedError } from '../../src/errors.js';
@@ -93,6 +93,64 @@ describe('CPU engine behaviour', () => {
       3,
     );
     expect(maxAbsDiff(got, want)).toBeLessThanOrEqual(TOLERANCE);
+  });
+
+  it('a setDt during a multi-stage step takes effect after it: the step uses one dt', async () => {
+    const options = { ...size, solver: 'rk4', dt: 1 } as const;
+    const oneStep = await stateAfter(() => CpuEngine.create(golden.model, golden.onnx, options), 1);
+    const ref = await CpuEngine.create(golden.model, golden.onnx, options);
+    const e = await CpuEngine.create(golden.model, golden.onnx, options);
+    const evaluate = OrtField.prototype.evaluate;
+    let calls = 0;
+    // setDt between RK4's first and second field evaluations, while the step awaits them.
+    const spy = vi.spyOn(OrtField.prototype, 'evaluate').mockImplementation(function (this: OrtField, input: Float32Array, out: Float32Array) {
+      calls++;
+      if (calls === 1) e.setDt(0.25);
+      return evaluate.call(this, input, out);
+    });
+    try {
+      await e.step(1);
+      spy.mockRestore();
+      expect(calls).toBe(4);
+      expect(e.dt).toBe(0.25);
+      expect(sameBits(await e.readState(), oneStep)).toBe(true);
+      // The next step runs at the new dt.
+      await ref.step(1);
+      ref.setDt(0.25);
+      await ref.step(1);
+      await e.step(1);
+      expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
+    } finally {
+      spy.mockRestore();
+      e.destroy();
+      ref.destroy();
+    }
+  });
+
+  it('setters run in call order with the queued work', async () => {
+    const e = await CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'euler' });
+    const ref = await CpuEngine.create(golden.model, golden.onnx, { ...size, solver: 'euler' });
+    try {
+      // Queued without awaiting: each step must use the settings made before it was called.
+      const queued = [e.step(1)];
+      e.setSolver('heun');
+      e.setDt(0.5);
+      queued.push(e.step(1));
+      e.setSpacing(2, 1);
+      queued.push(e.step(1));
+      expect(e.solver).toBe('heun');
+      await Promise.all(queued);
+      await ref.step(1);
+      ref.setSolver('heun');
+      ref.setDt(0.5);
+      await ref.step(1);
+      ref.setSpacing(2, 1);
+      await ref.step(1);
+      expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
+    } finally {
+      e.destroy();
+      ref.destroy();
+    }
   });
 
   it('reset restores the seeded state and clears the step count', async () => {
