@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .evaluate import EvalConfig, read_results, write_results
+from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
@@ -37,7 +38,8 @@ class Preset:
 
 PRESETS: dict[str, Preset] = {
     # The seed paper: 20 textures, 128 px, 3000 iterations, 1000 time units, 10 runs. GPU-scale.
-    "paper": Preset(tuple(PAPER_TEXTURES), ("euler", "heun", "rk4"), TrainConfig(), EvalConfig()),
+    # Checkpoints every 50 iterations, so a run cut off at a time limit loses little.
+    "paper": Preset(tuple(PAPER_TEXTURES), ("euler", "heun", "rk4"), TrainConfig(checkpoint_every=50), EvalConfig()),
     # The whole pipeline on a 2-core CPU in about 10 minutes: 3 textures at 64 px, batch 2,
     # 150 iterations, a 48-time-unit horizon. It shows the pipeline working, not the paper's result.
     "quick": Preset(
@@ -63,13 +65,16 @@ def find_texture(textures_dir: Path, name: str) -> Path:
     return matches[0]
 
 
+CPU_TRAIN_GROUP = 1
+
+
 @dataclass
 class Execution:
     """How the study's jobs run (executor.py); none of it changes a result."""
 
     scheduler: str | None = None  # None: local worker processes; "local": a Dask LocalCluster; else a Dask scheduler address
     workers: int = 1  # local processes or LocalCluster workers
-    train_group: int = 0  # textures per training job (one batched computation); 0: all of a solver's textures
+    train_group: int = 0  # textures per training job (one batched computation); 0: 1 on the CPU, all of a solver's on CUDA
     eval_chunk: int = 0  # models per evaluation job; 0: all models in one job
     device: str = "auto"  # auto (CUDA when present), cpu or cuda, for training and evaluation
 
@@ -77,6 +82,12 @@ class Execution:
 def _chunks(items: list, size: int) -> list[list]:
     size = size if size > 0 else max(len(items), 1)
     return [items[i : i + size] for i in range(0, len(items), size)]
+
+
+def _default_group(device: str) -> int:
+    """Textures per training job: on the CPU a batch of models gains at most 14% (64 px, K = 4)
+    and loses at 128 px to memory traffic (docs/scale.md), so one model per job; a GPU wants them all."""
+    return 0 if resolve_device(device).type == "cuda" else CPU_TRAIN_GROUP
 
 
 def training_jobs(preset: Preset, textures_dir: Path, out: Path, progress: bool, ex: Execution) -> list[TrainJob]:
@@ -88,7 +99,7 @@ def training_jobs(preset: Preset, textures_dir: Path, out: Path, progress: bool,
             replace(preset.train, image=str(image), out_dir=str(out / "models" / f"{tex}-{solver}"), solver=solver, progress=progress, device=ex.device)
             for tex, image in images
         ]
-        jobs += [TrainJob(group) for group in _chunks(cfgs, ex.train_group)]
+        jobs += [TrainJob(group) for group in _chunks(cfgs, ex.train_group or _default_group(ex.device))]
     return jobs
 
 

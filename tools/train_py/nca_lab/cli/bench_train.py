@@ -29,6 +29,7 @@ from ..vgg import VGGFeatures
 from .common import run_cli
 
 BATCH = 4
+PAPER_ITERATIONS = 3000
 
 
 class _ReferenceStack(ModelStack):
@@ -81,6 +82,7 @@ def _main() -> None:
     p.add_argument("--impls", nargs="+", choices=["fast", "autograd"], default=None, help="field implementations to time (default: the device's choice)")
     p.add_argument("--tf32", action="store_true", help="TF32 tensor cores on CUDA")
     p.add_argument("--no-baseline", action="store_true", help="skip the straightforward autograd loop (K = 1 rows)")
+    p.add_argument("--project-paper", action="store_true", help="also print the paper's training set's time at the best K measured per solver (128 px rows)")
     args = p.parse_args()
     for s in args.solvers:
         get_tableau(s)
@@ -93,16 +95,31 @@ def _main() -> None:
     where = torch.cuda.get_device_name(device) if device.type == "cuda" else f"CPU, {torch.get_num_threads()} threads"
     print(f"torch {torch.__version__}, {where}{', TF32' if args.tf32 else ''}; batch {BATCH} per model, rollout {args.rollout} steps, median of {args.iterations}")
     print("| size | solver | K | field | s/iteration | model-it/s | baseline s/it | speed-up |\n|---|---|---|---|---|---|---|---|")
+    rates: dict[tuple[int, str], float] = {}  # best model-iterations per second per (size, solver)
     for size in args.sizes:
         for solver in args.solvers:
             for k in args.models:
                 for impl in impls:
                     t = time_iterations(size, solver, impl, k, args.iterations, args.image, args.rollout, device)
+                    rates[size, solver] = max(rates.get((size, solver), 0.0), k / t)
                     base_cells = "- | -"
                     if k == 1 and not args.no_baseline:
                         base = time_iterations(size, solver, "reference", 1, args.iterations, args.image, args.rollout, device)
                         base_cells = f"{base:.3f} | {base / t:.2f}x"
                     print(f"| {size} | {solver} | {k} | {impl} | {t:.3f} | {k / t:.2f} | {base_cells} |", flush=True)
+    if args.project_paper:
+        _project_paper(rates)
+
+
+def _project_paper(rates: dict[tuple[int, str], float]) -> None:
+    """The seed paper's training set: 20 textures x (euler, heun, rk4) x 3000 iterations at 128 px."""
+    missing = [s for s in ("euler", "heun", "rk4") if (128, s) not in rates]
+    if missing:
+        print(f"projection needs 128 px rows for euler, heun and rk4 (missing: {', '.join(missing)})")
+        return
+    seconds = {s: 20 * PAPER_ITERATIONS / rates[128, s] for s in ("euler", "heun", "rk4")}
+    parts = ", ".join(f"{s} {t / 60:.1f} min" for s, t in seconds.items())
+    print(f"projection, paper's training set (60 models x {PAPER_ITERATIONS} iterations, 128 px, rollouts of 20 steps on average): {sum(seconds.values()) / 60:.1f} min ({parts})")
 
 
 def main() -> None:

@@ -29,7 +29,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda (default: auto)")
     p.add_argument("--scheduler", default=None, help="run the jobs on Dask: 'local' (a LocalCluster) or a scheduler address (tcp://host:8786)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes, or LocalCluster workers (default: 1)")
-    p.add_argument("--train-group", type=int, default=0, help="textures per training job, trained as one batch (default 0: all of a solver's)")
+    p.add_argument("--train-group", type=int, default=0, help="textures per training job, trained as one batch (default 0: 1 on the CPU, all of a solver's on CUDA)")
     p.add_argument("--eval-chunk", type=int, default=0, help="models per evaluation job (default 0: all in one)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
