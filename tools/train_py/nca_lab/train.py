@@ -3,9 +3,17 @@ solver, the VGG texture loss plus overflow, Adam with per-parameter gradient nor
 
 Checkpoints carry the config, the model, the optimiser, the scheduler, the loss history and
 every RNG state (checkpoint.pt, small enough to commit), and the pool of states beside it
-(pool.pt, 200 MB at paper scale). With both, ``--resume`` continues bit for bit where training
-stopped; with checkpoint.pt alone (say, on another machine) it continues from a freshly seeded
-pool, warns, and records ``exact_resume: false`` in the model's metadata.
+(pool-<iteration>.pt, 200 MB at paper scale, named by the checkpoint). With both, ``--resume``
+continues bit for bit where training stopped; with checkpoint.pt alone (say, on another
+machine) it continues from a freshly seeded pool, warns, and records ``exact_resume: false``
+in the model's metadata.
+
+The two files are one atomic unit, safe against a kill at any instant: each is written to a
+temporary file, flushed and renamed into place; the new pool goes in under a new name first,
+then the checkpoint that names it replaces the old checkpoint (the commit point), and only
+then is the previous pool deleted. Until that rename the old checkpoint and the pool it names
+are untouched; after it the new pair is complete. Leftovers of an interrupted save (temporary
+files, a pool no checkpoint names) are removed by the next save or resume.
 """
 
 from __future__ import annotations
@@ -13,7 +21,10 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import random
+import re
+import sys
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -100,14 +111,67 @@ def checkpoint_path(out_dir: Path) -> Path:
     return out_dir / "checkpoint.pt"
 
 
-def pool_path(out_dir: Path) -> Path:
-    return out_dir / "pool.pt"
+LEGACY_POOL = "pool.pt"  # the pool's name before pools were tagged (checkpoints without a "pool" entry)
+_POOL_NAME = re.compile(r"pool(-\d+)?\.pt")  # the pool names a checkpoint may refer to: no paths
+_STALE = re.compile(r"(\.(checkpoint\.pt|pool-\d+\.pt)\.\d+\.tmp|checkpoint\.tmp|pool\.tmp)")  # ours, current and old
 
 
-def _atomic_save(obj: dict, path: Path) -> None:
-    tmp = path.with_suffix(".tmp")
-    torch.save(obj, tmp)
-    tmp.replace(path)  # an interrupted save keeps the previous file
+def pool_name(iteration: int) -> str:
+    return f"pool-{iteration:08d}.pt"
+
+
+def pool_path(out_dir: Path, name: str = LEGACY_POOL) -> Path:
+    return out_dir / name
+
+
+def _test_pause(event: str) -> None:
+    """Test hook (tests/test_crash_resume.py): with NCA_LAB_TEST_PAUSE=<event> in the
+    environment, say so on stderr at that point and wait there to be SIGKILLed."""
+    if os.environ.get("NCA_LAB_TEST_PAUSE") == event:
+        print(f"nca-lab-test: paused at {event}", file=sys.stderr, flush=True)
+        while True:
+            time.sleep(60)
+
+
+class _PausingFile:
+    """A file that calls the test hook after its first write: a save interrupted half way."""
+
+    def __init__(self, f, event: str):
+        self.f, self.event, self.written = f, event, False
+
+    def write(self, data) -> int:
+        n = self.f.write(data)
+        if not self.written:
+            self.written = True
+            self.f.flush()
+            _test_pause(self.event)
+        return n
+
+    def flush(self) -> None:
+        self.f.flush()
+
+
+def _atomic_save(obj: dict, path: Path, event: str) -> None:
+    """Write `path` whole or not at all: a temporary file, flushed to disk, then renamed."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(obj, _PausingFile(f, f"{event}-partial") if "NCA_LAB_TEST_PAUSE" in os.environ else f)
+            f.flush()
+            os.fsync(f.fileno())
+        _test_pause(f"{event}-written")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # an interrupted save keeps the previous file and leaves nothing
+        raise
+    _test_pause(f"{event}-renamed")
+
+
+def _remove_leftovers(out_dir: Path, keep_pool: str | None) -> None:
+    """Temporary files of interrupted saves, and every pool but the one the checkpoint names."""
+    for p in out_dir.iterdir():
+        if _STALE.fullmatch(p.name) or (_POOL_NAME.fullmatch(p.name) and p.name != keep_pool):
+            p.unlink(missing_ok=True)
 
 
 def _normalise_gradients(model: NoiseNCA) -> None:
@@ -218,14 +282,36 @@ class _Run:
         self.exact_resume = state.get("exact_resume", True)  # stays false once a resume was inexact
         self.rng.state = state["rng"]["torch"]
         self.numpy_rng, self.python_rng = state["rng"]["numpy"], state["rng"]["python"]
-        saved_pool = torch.load(pool_path(self.out_dir), map_location=device, weights_only=True) if pool_path(self.out_dir).exists() else None
-        if saved_pool is not None and saved_pool["iteration"] == self.iteration:
-            self.pool = saved_pool["pool"]
+        name = state.get("pool", LEGACY_POOL)
+        if not isinstance(name, str) or not _POOL_NAME.fullmatch(name):
+            raise ValueError(f"--resume: {ckpt} names its pool {name!r}, which is not a pool file name")
+        pool = self._saved_pool(pool_path(self.out_dir, name), device)
+        if pool is not None:
+            self.pool = pool
         else:
-            warnings.warn(f"--resume: {pool_path(self.out_dir)} is missing or from another iteration; continuing from a fresh pool (not bit-exact)")
             self.pool = self.model.seed(self.fresh_seed % 2**32, cfg.pool_size, cfg.seed_size, cfg.seed_size)
             self.fresh_seed += cfg.pool_size
             self.exact_resume = False
+        _remove_leftovers(self.out_dir, name if pool is not None else None)
+
+    def _saved_pool(self, path: Path, device: torch.device) -> torch.Tensor | None:
+        """The pool saved with the checkpoint, or None (with a warning) where it cannot be used."""
+        cfg = self.cfg
+        shape = (cfg.pool_size, cfg.channels, cfg.seed_size, cfg.seed_size)
+        why = "is missing"
+        if path.exists():
+            try:
+                saved = load_checkpoint(path, device)
+            except ValueError as e:
+                saved, why = None, f"is unreadable ({e})"
+            if isinstance(saved, dict) and saved.get("iteration") != self.iteration:
+                why = "is from another iteration"
+            elif isinstance(saved, dict) and isinstance(saved.get("pool"), torch.Tensor) and tuple(saved["pool"].shape) == shape:
+                return saved["pool"]
+            elif saved is not None:
+                why = f"does not hold a pool of shape {list(shape)}"
+        warnings.warn(f"--resume: {path} {why}; continuing from a fresh pool (not bit-exact)")
+        return None
 
     @property
     def done(self) -> bool:
@@ -254,9 +340,10 @@ class _Run:
             self.save_checkpoint()
 
     def save_checkpoint(self) -> None:
-        # The pool first: a crash between the two saves leaves a pool tagged with a newer
-        # iteration than the checkpoint, which resume detects.
-        _atomic_save({"iteration": self.iteration, "pool": self.pool}, pool_path(self.out_dir))
+        # The new pool under a new name, then the checkpoint naming it (the commit point), then
+        # the old pool goes: a kill at any point leaves one complete checkpoint-and-pool pair.
+        name = pool_name(self.iteration)
+        _atomic_save({"iteration": self.iteration, "pool": self.pool}, pool_path(self.out_dir, name), f"pool@{self.iteration}")
         _atomic_save(
             {
                 "config": asdict(self.cfg),
@@ -270,12 +357,17 @@ class _Run:
                 "texture_losses": self.texture_losses,
                 "seconds": self.seconds,
                 "rng": {"torch": self.rng.state, "numpy": self.numpy_rng, "python": self.python_rng},
+                "pool": name,  # the pool file saved with this checkpoint (not part of it: pools are large)
             },
             self.checkpoint,
+            f"checkpoint@{self.iteration}",
         )
+        _remove_leftovers(self.out_dir, name)
+        _test_pause(f"cleaned@{self.iteration}")
 
     def finish(self) -> TrainResult:
         cfg = self.cfg
+        _test_pause(f"finish@{self.iteration}")
         plot_loss_curve(self.losses, self.texture_losses, self.out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
         meta = training_metadata(cfg, self.texture_losses, self.seconds, self.exact_resume)
         summary = {**meta, "seconds_per_iteration": self.seconds / max(len(self.losses), 1)}
@@ -341,6 +433,7 @@ def train_many(cfgs: list[TrainConfig], resume: bool | list[bool] = False) -> li
         stack = ModelStack([r.model for r in active], shared.field_impl)
         x = drawn[0][1] if len(drawn) == 1 else torch.cat([xk for _, xk in drawn])
         x, totals, textures = training_step(stack, [r.loss_fn for r in active], x, tableau, shared.dt, steps, shared.overflow_weight, [r.rng for r in active])
+        _test_pause(f"step@{it + 1}")  # computed, not yet applied
         bad = [r for r, t in zip(active, totals.tolist()) if not math.isfinite(t)]
         if bad:  # before the update, so the weights and checkpoints stay good
             raise FloatingPointError(

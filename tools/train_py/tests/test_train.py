@@ -22,7 +22,7 @@ def test_training_changes_weights_and_writes_outputs(textures_dir, tmp_path):
     out = tmp_path / "run"
     assert len(res.losses) == 4 and all(torch.isfinite(torch.tensor(res.losses)))
     assert res.model.w2.weight.abs().sum() > 0, "the zero-initialised W2 must have been trained"
-    for f in ("checkpoint.pt", "pool.pt", "loss.png", "train_summary.json", "export/model.json", "export/field.onnx", "export/target.png"):
+    for f in ("checkpoint.pt", "pool-00000004.pt", "loss.png", "train_summary.json", "export/model.json", "export/field.onnx", "export/target.png"):
         assert (out / f).is_file(), f
     meta = json.loads((out / "export/model.json").read_text())["training"]
     assert meta["solver"] == "heun" and meta["iterations"] == 4 and meta["texture"] == "bubbly_0101.jpg"
@@ -47,7 +47,7 @@ def test_resume_continues_exactly(textures_dir, tmp_path):
 def test_resume_without_the_pool_continues_and_says_so(textures_dir, tmp_path):
     cfg = tiny(textures_dir, tmp_path, iterations=2)
     train(cfg)
-    (tmp_path / "run" / "pool.pt").unlink()  # only checkpoint.pt was carried to another machine
+    (tmp_path / "run" / "pool-00000002.pt").unlink()  # only checkpoint.pt was carried to another machine
     with pytest.warns(UserWarning, match="fresh pool"):
         res = train(replace(cfg, iterations=4), resume=True)
     assert len(res.losses) == 4
