@@ -35,12 +35,22 @@ test('the default page opens on a bundled model, fetches only its files and grow
   expect(errors).toEqual([]);
 });
 
-test('every bundled model was trained at 128 px for at least 1000 iterations and ships its files', async ({ page }) => {
+test('every bundled model was trained at 128 px (or 64 px for the zoo) for at least 1000 iterations and ships its files', async ({ page }) => {
   const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
   expect(manifest.models.length).toBeGreaterThan(0);
   for (const m of manifest.models) {
-    const model = (await (await page.request.get(`/models/${m.path}`)).json()) as { training: { image_size: number; iterations: number; solver: string; final_loss: number } };
-    expect(model.training.image_size, m.id).toBe(128);
+    const model = (await (await page.request.get(`/models/${m.path}`)).json()) as {
+      noise_level: number;
+      training: { image_size: number; iterations: number; solver: string; final_loss: number };
+    };
+    if (m.id.endsWith('-64px')) {
+      // The zoo (scripts/train-zoo.sh): <texture>-<solver>-64px, the seed paper's noise level.
+      expect(model.training.image_size, m.id).toBe(64);
+      expect(model.noise_level, m.id).toBe(0.15);
+      expect(m.id, m.id).toContain(`-${m.solver}-`);
+    } else {
+      expect(model.training.image_size, m.id).toBe(128);
+    }
     expect(model.training.iterations, m.id).toBeGreaterThanOrEqual(1000);
     expect(model.training.solver, m.id).toBe(m.solver);
     expect(Number.isFinite(model.training.final_loss), m.id).toBe(true);
