@@ -1,9 +1,11 @@
 // The cheap divergence check: flag bit 1 if any value is NaN or infinite, bit 2 if any
 // |value| exceeds the bound. NaN is detected from the bits, because a compiler may
-// assume float values are finite and fold an `x != x` test away. C4 is a prepended const.
+// assume float values are finite and fold an `x != x` test away.
 
 override WG_X: u32 = 8u;
 override WG_Y: u32 = 8u;
+// Model facts, set by the pipeline (src/gpu/shader-source.ts): vec4 quads per cell, ceil(C / 4).
+override C4: u32;
 
 struct CheckParams {
   width: u32,

@@ -1,11 +1,14 @@
 // One Runge-Kutta linear combination: out = base + dt * sum_t coef_t * k[stage_t].
 // Used for stage inputs (out = the stage buffer) and for the final combination
 // (out = the other state buffer of the ping-pong pair). All stages' k live in one
-// buffer, `k_stride` vec4s apart. C4 is a prepended const (src/gpu/shader-source.ts).
+// buffer, `k_stride` vec4s apart.
 
 override WG_X: u32 = 8u;
 override WG_Y: u32 = 8u;
+// Model facts, set by the pipeline (src/gpu/shader-source.ts): vec4 quads per cell, ceil(C / 4).
+override C4: u32;
 
+// CombineParams.coef and .stage hold 8 terms (MAX_COMBINE_TERMS in src/gpu/layout.ts).
 const MAX_TERMS: u32 = 8u;
 
 struct CombineParams {

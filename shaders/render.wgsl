@@ -1,5 +1,8 @@
 // Draws the state to a render target: RGB = s[0:3] + 0.5, or one channel as grey
-// s[c] + 0.5, clamped to [0, 1]; nearest-cell sampling. C4 is a prepended const.
+// s[c] + 0.5, clamped to [0, 1]; nearest-cell sampling.
+
+// Model fact, set by the pipeline (src/gpu/shader-source.ts): vec4 quads per cell, ceil(C / 4).
+override C4: u32;
 
 struct RenderParams {
   width: u32,

@@ -1,10 +1,13 @@
 // The seeded initial state of docs/noise.md, bit for bit: u32 arithmetic wraps, the
 // u32 -> f32 conversion of a 24-bit value and the 2^-24 scale are exact, u - 0.5 is
-// exact, so the product with noise_level is the only rounding. CHANNELS and C4 are
-// prepended consts (src/gpu/shader-source.ts).
+// exact, so the product with noise_level is the only rounding.
 
 override WG_X: u32 = 8u;
 override WG_Y: u32 = 8u;
+// Model facts, set by the pipeline (src/gpu/shader-source.ts): channels, and vec4 quads
+// per cell, ceil(CHANNELS / 4).
+override CHANNELS: u32;
+override C4: u32;
 
 struct SeedParams {
   width: u32,

@@ -3,3 +3,9 @@ declare module '*.wgsl?raw' {
   const source: string;
   export default source;
 }
+
+// The field kernel's template (src/gpu/shader-source.ts expands it into WGSL).
+declare module '*.wgsl.tmpl?raw' {
+  const source: string;
+  export default source;
+}

@@ -36,7 +36,7 @@ export const MAX_COMBINE_TERMS = 8;
 
 export const KERNELS = {
   field: {
-    file: 'field.wgsl',
+    file: 'field.wgsl.tmpl',
     bindings: {
       params: { binding: 0, type: 'uniform' },
       state: { binding: 1, type: 'read-only-storage' },

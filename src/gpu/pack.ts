@@ -2,7 +2,7 @@ import type { NcaModel } from '../model.js';
 import { channelQuads } from './shader-source.js';
 
 // Conversions between the model's row-major tensors / C x H x W states and the
-// vec4-per-channel-quad layouts the kernels read (see shaders/field.wgsl).
+// vec4-per-channel-quad layouts the kernels read (see shaders/field.wgsl.tmpl).
 
 /** w1[(j * C4 + q) * 4 + f] component i = W1[j, 4 * (4q + i) + f]. */
 export function packW1(model: NcaModel): Float32Array {

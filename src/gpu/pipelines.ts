@@ -1,8 +1,8 @@
 import { KERNELS, type KernelName, layoutEntries } from './layout.js';
-import { type ShaderFacts, shaderSource } from './shader-source.js';
+import { type ShaderFacts, shaderConstants, shaderSource } from './shader-source.js';
 
 // Pipelines are keyed by compile-time facts only (kernel, channels, hidden, Laplacian split,
-// tunables, target format); grid size, dt, seed and so on are uniforms. The cache lives per
+// tunables, target format), which reach the kernels as override constants; grid size, dt, seed and so on are uniforms. The cache lives per
 // device, so engines sharing a device share pipelines and nothing is recompiled
 // when an engine is recreated.
 
@@ -66,7 +66,7 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
         p = device.createComputePipeline({
           label: `nca ${kernel} pipeline ${key}`,
           layout: device.createPipelineLayout({ label: `nca ${kernel} pipeline layout ${key}`, bindGroupLayouts: [layouts[kernel]] }),
-          compute: { module: module(kernel), entryPoint: 'main', constants: { WG_X: wgX, WG_Y: wgY } },
+          compute: { module: module(kernel), entryPoint: 'main', constants: { WG_X: wgX, WG_Y: wgY, ...shaderConstants(kernel, facts) } },
         });
         computes.set(kernel, p);
       }
@@ -79,7 +79,7 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
           label: `nca render pipeline ${key} ${format}`,
           layout: device.createPipelineLayout({ label: `nca render pipeline layout ${key}`, bindGroupLayouts: [layouts.render] }),
           vertex: { module: module('render'), entryPoint: 'vs' },
-          fragment: { module: module('render'), entryPoint: 'fs', targets: [{ format }] },
+          fragment: { module: module('render'), entryPoint: 'fs', constants: shaderConstants('render', facts), targets: [{ format }] },
           primitive: { topology: 'triangle-list' },
         });
         renders.set(format, p);

@@ -1,18 +1,15 @@
 import checkWgsl from '../../shaders/check.wgsl?raw';
 import combineWgsl from '../../shaders/combine.wgsl?raw';
-import fieldWgsl from '../../shaders/field.wgsl?raw';
+import fieldTemplate from '../../shaders/field.wgsl.tmpl?raw';
 import renderWgsl from '../../shaders/render.wgsl?raw';
 import seedWgsl from '../../shaders/seed.wgsl?raw';
 import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model.js';
 import type { KernelName } from './layout.js';
 
-const SOURCES: Readonly<Record<KernelName, string>> = {
-  field: fieldWgsl,
-  combine: combineWgsl,
-  seed: seedWgsl,
-  check: checkWgsl,
-  render: renderWgsl,
-};
+// Model facts reach every kernel the way the tunables do: as `override` constants set at
+// pipeline creation. check, combine, seed and render are valid WGSL as written; only the
+// field kernel is a template (shaders/field.wgsl.tmpl), whose channel-quad blocks are
+// unrolled here.
 
 /** The compile-time facts of a model that shape its kernels (and key the pipeline cache). */
 export interface ShaderFacts {
@@ -25,10 +22,21 @@ export function channelQuads(channels: number): number {
   return Math.ceil(channels / 4);
 }
 
+/** The model facts' override constants each kernel declares (besides the tunables WG_X, WG_Y). */
+export const KERNEL_OVERRIDES = {
+  field: ['C4', 'HIDDEN', 'LAP_CORNER', 'LAP_ACROSS', 'LAP_ALONG', 'LAP_CENTRE'],
+  combine: ['C4'],
+  seed: ['CHANNELS', 'C4'],
+  check: ['C4'],
+  render: ['C4'],
+} as const satisfies Record<KernelName, readonly string[]>;
+
+type OverrideName = (typeof KERNEL_OVERRIDES)[KernelName][number];
+
 /**
  * Expands each `//@unroll q` ... `//@end` block `count` times, writing the index for
  * `{q}`: WGSL has no unroll attribute, and loops over private arrays are slow on
- * software rasterisers (see shaders/field.wgsl).
+ * software rasterisers (see shaders/field.wgsl.tmpl).
  */
 export function expandUnroll(source: string, count: number): string {
   return source.replace(/^[ \t]*\/\/@unroll q[ \t]*\n([\s\S]*?)^[ \t]*\/\/@end[ \t]*\n/gm, (_m, body: string) =>
@@ -36,22 +44,30 @@ export function expandUnroll(source: string, count: number): string {
   );
 }
 
-/** `const`s for the kernel's lap_x = [[CORNER, ACROSS, CORNER], [ALONG, CENTRE, ALONG], [CORNER, ACROSS, CORNER]]. */
-function laplacianConsts(split: LaplacianSplit): string[] {
-  const [corner, across, , along, centre] = LAPLACIAN_SPLITS[split];
-  // Exact decimal literals (String gives the shortest round-trip form); '.0' marks a float.
-  const f32 = (name: string, v: number): string => `const LAP_${name}: f32 = ${Number.isInteger(v) ? v.toFixed(1) : String(v)};`;
-  return [f32('CORNER', corner), f32('ACROSS', across), f32('ALONG', along), f32('CENTRE', centre)];
+const SOURCES: Readonly<Record<Exclude<KernelName, 'field'>, string>> = {
+  combine: combineWgsl,
+  seed: seedWgsl,
+  check: checkWgsl,
+  render: renderWgsl,
+};
+
+/** The WGSL of a kernel as the pipeline compiles it: the file itself, or the unrolled field template. */
+export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
+  return kernel === 'field' ? expandUnroll(fieldTemplate, channelQuads(facts.channels)) : SOURCES[kernel];
 }
 
-/** The WGSL of a kernel with its model constants prepended as `const` declarations. */
-export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
-  const header = [
-    `const CHANNELS: u32 = ${facts.channels}u;`,
-    `const C4: u32 = ${channelQuads(facts.channels)}u;`,
-    `const HIDDEN: u32 = ${facts.hidden}u;`,
-    ...laplacianConsts(facts.laplacianSplit),
-    '',
-  ].join('\n');
-  return header + expandUnroll(SOURCES[kernel], channelQuads(facts.channels));
+/** The override constants of a kernel for a model: exactly the ones it declares (WebGPU refuses others). */
+export function shaderConstants(kernel: KernelName, facts: ShaderFacts): Record<string, number> {
+  // lap_x = [[CORNER, ACROSS, CORNER], [ALONG, CENTRE, ALONG], [CORNER, ACROSS, CORNER]].
+  const [corner, across, , along, centre] = LAPLACIAN_SPLITS[facts.laplacianSplit];
+  const all: Record<OverrideName, number> = {
+    CHANNELS: facts.channels,
+    C4: channelQuads(facts.channels),
+    HIDDEN: facts.hidden,
+    LAP_CORNER: corner,
+    LAP_ACROSS: across,
+    LAP_ALONG: along,
+    LAP_CENTRE: centre,
+  };
+  return Object.fromEntries(KERNEL_OVERRIDES[kernel].map((name) => [name, all[name]]));
 }

@@ -1,7 +1,9 @@
 import { describe, expect, it } from 'vitest';
 import { ResourceType, WgslReflect } from 'wgsl_reflect/wgsl_reflect.module.js';
 import { KERNELS, type KernelName } from '../../src/gpu/layout.js';
-import { expandUnroll, shaderSource } from '../../src/gpu/shader-source.js';
+import { expandUnroll, KERNEL_OVERRIDES, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
+import { LAPLACIAN_SPLITS } from '../../src/model.js';
+import { readJson } from './helpers/fixtures.js';
 
 // src/gpu/layout.ts is the one source of truth for bindings and uniform layouts; this
 // parses every kernel's WGSL and checks it declares exactly that.
@@ -57,26 +59,51 @@ describe.each(MODELS)('WGSL reflection, channels $channels hidden $hidden', (fac
     }
   });
 
-  it('each compute kernel has one entry point "main" with the override tunables', () => {
+  it('each compute kernel has one entry point "main" with the override tunables and model facts', () => {
     for (const kernel of kernels.filter((k) => k !== 'render')) {
       const reflect = new WgslReflect(shaderSource(kernel, facts));
       expect(reflect.entry.compute.map((f) => f.name)).toEqual(['main']);
-      expect(reflect.overrides.map((o) => o.name).sort()).toEqual(['WG_X', 'WG_Y']);
+      expect(reflect.overrides.map((o) => o.name).sort()).toEqual(['WG_X', 'WG_Y', ...KERNEL_OVERRIDES[kernel]].sort());
     }
     const render = new WgslReflect(shaderSource('render', facts));
     expect(render.entry.vertex.map((f) => f.name)).toEqual(['vs']);
     expect(render.entry.fragment.map((f) => f.name)).toEqual(['fs']);
+    expect(render.overrides.map((o) => o.name).sort()).toEqual([...KERNEL_OVERRIDES.render].sort());
+  });
+
+  it.each(kernels.map((k) => [k]))('%s gets exactly the override constants it declares', (kernel) => {
+    const declared = new WgslReflect(shaderSource(kernel, facts)).overrides.map((o) => o.name).filter((n) => n !== 'WG_X' && n !== 'WG_Y');
+    expect(Object.keys(shaderConstants(kernel, facts)).sort()).toEqual(declared.sort());
   });
 });
 
-describe('Laplacian split constants', () => {
-  it("give the field kernel the model's lap_x entries", () => {
-    const consts = (split: 'separable' | 'noise-nca'): string[] =>
-      shaderSource('field', { channels: 12, hidden: 96, laplacianSplit: split })
-        .split('\n')
-        .filter((line) => line.startsWith('const LAP_'));
-    expect(consts('separable')).toEqual(['const LAP_CORNER: f32 = 0.5;', 'const LAP_ACROSS: f32 = -1.0;', 'const LAP_ALONG: f32 = 3.0;', 'const LAP_CENTRE: f32 = -6.0;']);
-    expect(consts('noise-nca')).toEqual(['const LAP_CORNER: f32 = 0.5;', 'const LAP_ACROSS: f32 = 0.0;', 'const LAP_ALONG: f32 = 2.0;', 'const LAP_CENTRE: f32 = -6.0;']);
+describe('model facts as override constants', () => {
+  // lap_x of each split from the constants contract (tests/fixtures/constants.json).
+  const contract = readJson('constants.json') as { laplacian_splits: Record<string, { lap_x: number[][] }> };
+
+  it.each(Object.keys(LAPLACIAN_SPLITS).map((s) => [s]))("give the field kernel the %s split's lap_x entries", (split) => {
+    const lapX = contract.laplacian_splits[split]?.lap_x ?? [];
+    const c = shaderConstants('field', { channels: 12, hidden: 96, laplacianSplit: split as keyof typeof LAPLACIAN_SPLITS });
+    expect([c['LAP_CORNER'], c['LAP_ACROSS'], c['LAP_ALONG'], c['LAP_CENTRE']]).toEqual([lapX[0]?.[0], lapX[0]?.[1], lapX[1]?.[0], lapX[1]?.[1]]);
+    // lap_x is symmetric left-right and top-bottom, so four entries describe it.
+    expect(lapX.flat()).toEqual([
+      c['LAP_CORNER'],
+      c['LAP_ACROSS'],
+      c['LAP_CORNER'],
+      c['LAP_ALONG'],
+      c['LAP_CENTRE'],
+      c['LAP_ALONG'],
+      c['LAP_CORNER'],
+      c['LAP_ACROSS'],
+      c['LAP_CORNER'],
+    ]);
+  });
+
+  it('give channels, quads and hidden width', () => {
+    const facts = { channels: 5, hidden: 7, laplacianSplit: 'separable' } as const;
+    expect(shaderConstants('seed', facts)).toEqual({ CHANNELS: 5, C4: 2 });
+    expect(shaderConstants('field', facts)).toMatchObject({ C4: 2, HIDDEN: 7 });
+    for (const k of ['combine', 'check', 'render'] as const) expect(shaderConstants(k, facts)).toEqual({ C4: 2 });
   });
 });
 
