@@ -2,7 +2,7 @@ import { defineConfig } from '@playwright/test';
 import { CHROMIUM_PATH, COMMON_FLAGS, SWIFTSHADER_WEBGPU_FLAGS } from './scripts/chromium-flags.mjs';
 
 // End-to-end and visual-regression tests of the demo page and the <noise-nca> widget in
-// Debian's headless Chromium (../shared/DESIGN.md section 5). Run through
+// Debian's headless Chromium (flags: scripts/chromium-flags.mjs). Run through
 // scripts/test-e2e.sh, which builds the widget and picks two free ports: E2E_PORT for the
 // demo on vite's dev server, E2E_STATIC_PORT for a plain static file server (Python's
 // http.server) that serves the widget pages as any host page would be served.
