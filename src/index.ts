@@ -1,5 +1,6 @@
 // Public entry point of the runtime.
 
+export { BACKEND_PREFERENCES, type BackendChoice, type BackendPreference, chooseBackend, type DeviceLease, isBackendPreference, leaseSharedDevice } from './backend.js';
 export { CpuEngine } from './cpu/cpu-engine.js';
 export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine.js';
 export { DEFAULT_DIVERGENCE_BOUND } from './engine.js';

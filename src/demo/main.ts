@@ -1,10 +1,10 @@
+import { type BackendChoice, chooseBackend } from '../backend.js';
 import type { RenderView } from '../engine.js';
 import { defaultSolver } from '../engine-core.js';
-import type { AnyEngine } from '../factory.js';
+import { type AnyEngine, createEngine } from '../factory.js';
 import { type LoadedModel, loadModel } from '../load.js';
 import { pcg, seededValue } from '../noise.js';
 import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
-import { type BackendChoice, chooseBackend, createSharedEngine } from '../widget/backend.js';
 import { loadManifest, type ManifestEntry } from './manifest.js';
 import { groupModels } from './model-groups.js';
 import { createPicker, type Picker } from './picker.js';
@@ -188,17 +188,18 @@ function syncControls(): void {
 
 // ---------- engines ----------
 
-function destroyPanels(): void {
-  for (const p of panels) {
+function destroyPanels(old: readonly Panel[]): void {
+  for (const p of old) {
     p.engine.destroy();
     p.canvas.remove();
   }
-  panels = [];
 }
 
 async function createPanel(i: number): Promise<Panel> {
   if (!loaded || !choice) throw new Error('no model loaded');
-  const engine = await createSharedEngine(loaded, choice.backend, {
+  // A WebGPU engine runs on the page's shared device and gives it back on destroy().
+  const engine = await createEngine(loaded, {
+    backend: choice.backend,
     width: state.size,
     height: state.size,
     seed: state.seed,
@@ -234,7 +235,18 @@ async function createPanel(i: number): Promise<Panel> {
 async function rebuild(): Promise<void> {
   const entry = current();
   if (!entry) return;
-  destroyPanels();
+  // The old engines go once the new ones exist, so WebGPU engines hand the shared device
+  // on instead of letting it be destroyed and probed again.
+  const old = panels;
+  panels = [];
+  try {
+    await buildPanels(entry);
+  } finally {
+    destroyPanels(old);
+  }
+}
+
+async function buildPanels(entry: ManifestEntry): Promise<void> {
   if (!loaded || loadedUrl !== entry.url) {
     setStatus(`Loading ${entry.name}…`);
     loaded = await loadModel(entry.url);

@@ -1,3 +1,4 @@
+import type { DeviceLease } from '../backend.js';
 import type { DeviceLostEvent, DivergedEvent, GpuErrorEvent, RenderView } from '../engine.js';
 import type { EngineBackend } from '../engine-core.js';
 import { DeviceLostError, EngineConfigError } from '../errors.js';
@@ -72,9 +73,13 @@ export class GpuBackend implements EngineBackend {
     this.hooks.gpuerror({ message: err?.message ?? 'unknown GPU error' });
   };
 
+  /**
+   * `owner`: 'owned' (the backend destroys the device), a lease on the shared device (given
+   * back on destroy), or 'external' (the caller's device, left alive).
+   */
   constructor(
     readonly device: GPUDevice,
-    private readonly ownsDevice: boolean,
+    private readonly owner: 'owned' | 'external' | DeviceLease,
     private readonly model: NcaModel,
     grid: GpuGrid,
     private readonly hooks: GpuHooks,
@@ -122,7 +127,7 @@ export class GpuBackend implements EngineBackend {
     q.writeBuffer(this.buffers.checkParams, 0, encodeParams('check', { width: this.width, height: this.height, bound: grid.divergenceBound }));
     device.addEventListener('uncapturederror', this.onError);
     void device.lost.then((info) => {
-      if (this.destroyed && this.ownsDevice) return;
+      if (this.destroyed && this.owner !== 'external') return;
       this.lost = new DeviceLostError(info.reason, info.message);
       this.hooks.devicelost({ reason: info.reason, message: info.message });
     });
@@ -257,7 +262,8 @@ export class GpuBackend implements EngineBackend {
     this.device.removeEventListener('uncapturederror', this.onError);
     this.bindGroups.clear();
     this.res.destroyAll();
-    if (this.ownsDevice) this.device.destroy();
+    if (this.owner === 'owned') this.device.destroy();
+    else if (this.owner !== 'external') this.owner.release();
   }
 
   /** Live GPU buffers this backend owns (for leak checks). */

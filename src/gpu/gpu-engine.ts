@@ -1,3 +1,4 @@
+import type { DeviceLease } from '../backend.js';
 import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine.js';
 import { EngineCore } from '../engine-core.js';
 import type { NcaModel } from '../model.js';
@@ -9,6 +10,8 @@ import type { Tunables } from './pipelines.js';
 export interface GpuEngineOptions extends EngineOptions {
   /** Use this device; the engine then never destroys it. */
   readonly device?: GPUDevice;
+  /** Use a leased shared device (src/backend.ts); the engine gives the lease back on destroy(). */
+  readonly lease?: DeviceLease;
   /** Where to request an adapter when no device is given; default navigator.gpu. */
   readonly gpu?: GPU;
   readonly tunables?: Tunables;
@@ -30,11 +33,24 @@ export class GpuEngine extends EngineCore {
     this.attach(gpu, options);
   }
 
-  /** Creates the engine on `options.device`, or on a new device from `options.gpu` / navigator.gpu. */
+  /**
+   * Creates the engine on `options.device`, on `options.lease`'s shared device, or on a new
+   * device of its own from `options.gpu` / navigator.gpu.
+   */
   static async create(model: NcaModel, options: GpuEngineOptions): Promise<GpuEngine> {
-    checkGrid(options.width, options.height);
-    const owns = options.device === undefined;
-    const { device, adapterName } = options.device ? { device: options.device, adapterName: 'external device' } : await acquireDevice(options.gpu);
+    const lease = options.device ? undefined : options.lease;
+    try {
+      checkGrid(options.width, options.height);
+    } catch (e) {
+      lease?.release();
+      throw e;
+    }
+    const owns = options.device === undefined && lease === undefined;
+    const { device, adapterName } = options.device
+      ? { device: options.device, adapterName: 'external device' }
+      : lease
+        ? { device: lease.device, adapterName: lease.adapterName }
+        : await acquireDevice(options.gpu);
     let gpu: GpuBackend | undefined;
     // The engine exists only once the backend does; until then its events go nowhere.
     let engine: GpuEngine | undefined;
@@ -44,12 +60,13 @@ export class GpuEngine extends EngineCore {
     };
     try {
       const grid = { width: options.width, height: options.height, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND };
-      gpu = new GpuBackend(device, owns, model, options.tunables ? { ...grid, tunables: options.tunables } : grid, hooks);
+      gpu = new GpuBackend(device, owns ? 'owned' : (lease ?? 'external'), model, options.tunables ? { ...grid, tunables: options.tunables } : grid, hooks);
       engine = new GpuEngine(gpu, adapterName, model, options);
       return engine;
     } catch (e) {
       if (gpu) gpu.destroy(Promise.resolve());
       else if (owns) device.destroy();
+      else lease?.release();
       throw e;
     }
   }

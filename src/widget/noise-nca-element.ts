@@ -1,9 +1,9 @@
+import { chooseBackend } from '../backend.js';
 import { defaultSolver } from '../engine-core.js';
-import type { AnyEngine } from '../factory.js';
+import { type AnyEngine, createEngine } from '../factory.js';
 import { loadModel } from '../load.js';
 import type { SolverName } from '../tableaux.js';
 import { parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
-import { chooseBackend, createSharedEngine, releaseDevice, retainDevice } from './backend.js';
 
 // <noise-nca src=".../model.json" solver="rk4" dt="0.5" seed="7" size="128">
 //
@@ -38,7 +38,6 @@ export class NoiseNcaElement extends HTMLElement {
   private frame = 0;
   private busy = false;
   private observer: IntersectionObserver | undefined;
-  private holdsDevice = false;
   /** Why the engine runs where it does (e.g. "CPU engine ...: no WebGPU"). */
   backendReason = '';
 
@@ -129,8 +128,6 @@ export class NoiseNcaElement extends HTMLElement {
     this.current = undefined;
     this.canvas?.remove();
     this.canvas = undefined;
-    if (this.holdsDevice) releaseDevice();
-    this.holdsDevice = false;
   }
 
   private async rebuild(): Promise<void> {
@@ -152,11 +149,9 @@ export class NoiseNcaElement extends HTMLElement {
       const choice = await chooseBackend(config.backend);
       if (gen !== this.generation) return;
       this.backendReason = choice.reason;
-      if (choice.backend === 'webgpu') {
-        retainDevice();
-        this.holdsDevice = true;
-      }
-      const engine = await createSharedEngine(loaded, choice.backend, {
+      // A WebGPU engine runs on the page's shared device and gives it back on destroy().
+      const engine = await createEngine(loaded, {
+        backend: choice.backend,
         width: config.size,
         height: config.size,
         seed: config.seed,

@@ -1,6 +1,7 @@
 import { afterAll, describe, expect, it } from 'vitest';
+import { chooseBackend, sharedDeviceLeases } from '../../src/backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
-import { DeviceLostError, NoAdapterError, OnnxMissingError, WebGPUUnavailableError } from '../../src/errors.js';
+import { DeviceLostError, EngineConfigError, NoAdapterError, OnnxMissingError, WebGPUUnavailableError } from '../../src/errors.js';
 import { createEngine } from '../../src/factory.js';
 import { acquireDevice } from '../../src/gpu/device.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
@@ -42,14 +43,80 @@ describe('capability boundary', () => {
 });
 
 describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
-  it('the factory picks WebGPU when an adapter exists, and destroys the device it created', async () => {
-    const e = await createEngine({ model: golden.model, onnx: golden.onnx }, { ...size, ...(gpuHandle?.gpu ? { gpu: gpuHandle.gpu } : {}) });
+  /** Dawn's GPU object with its (SwiftShader, fallback) adapter presented as a hardware one. */
+  function hardwareGpu(gpu: GPU): GPU {
+    const requestAdapter = async (options?: GPURequestAdapterOptions): Promise<GPUAdapter | null> => {
+      const adapter = await gpu.requestAdapter(options);
+      if (!adapter) return null;
+      const info = { vendor: 'test', architecture: 'hardware', device: '', description: 'fallback flag cleared', isFallbackAdapter: false };
+      return new Proxy(adapter, {
+        get: (target, key) => {
+          if (key === 'info') return info;
+          const v: unknown = Reflect.get(target, key, target);
+          return typeof v === 'function' ? v.bind(target) : v;
+        },
+      });
+    };
+    return { requestAdapter, getPreferredCanvasFormat: () => gpu.getPreferredCanvasFormat(), wgslLanguageFeatures: gpu.wgslLanguageFeatures } as GPU;
+  }
+
+  it("'auto' means the CPU engine on a fallback adapter and WebGPU on a hardware one; 'webgpu' forces WebGPU", async () => {
+    const dawn = gpuHandle?.gpu;
+    if (!dawn) throw new Error('no GPU object');
+    const loaded = { model: golden.model, onnx: golden.onnx };
+    expect(await chooseBackend('auto', dawn)).toMatchObject({ backend: 'cpu' });
+    const onFallback = await createEngine(loaded, { ...size, gpu: dawn });
+    expect(onFallback).toBeInstanceOf(CpuEngine);
+    onFallback.destroy();
+    const forced = await createEngine(loaded, { ...size, gpu: dawn, backend: 'webgpu' });
+    expect(forced).toBeInstanceOf(GpuEngine);
+    forced.destroy();
+    const hardware = hardwareGpu(dawn);
+    expect(await chooseBackend('auto', hardware)).toMatchObject({ backend: 'webgpu' });
+    const e = await createEngine(loaded, { ...size, gpu: hardware });
     expect(e).toBeInstanceOf(GpuEngine);
-    const device = (e as GpuEngine).device;
-    await e.step(1);
     e.destroy();
+  });
+
+  it('engines of the factory share one device and give it back on destroy(); the last one destroys it', async () => {
+    const dawn = gpuHandle?.gpu;
+    if (!dawn) throw new Error('no GPU object');
+    const gpu = hardwareGpu(dawn);
+    const loaded = { model: golden.model, onnx: golden.onnx };
+    const a = (await createEngine(loaded, { ...size, gpu })) as GpuEngine;
+    const b = (await createEngine(loaded, { ...size, gpu, backend: 'webgpu' })) as GpuEngine;
+    expect(b.device).toBe(a.device);
+    expect(sharedDeviceLeases(gpu)).toBe(2);
+    const device = a.device;
+    let lost = false;
+    void device.lost.then(() => {
+      lost = true;
+    });
+    await a.step(1);
+    a.destroy();
+    a.destroy();
+    expect(sharedDeviceLeases(gpu)).toBe(1);
+    await b.step(1);
+    await new Promise((r) => setTimeout(r, 20));
+    expect(lost).toBe(false);
+    b.destroy();
+    expect(sharedDeviceLeases(gpu)).toBe(0);
     const info = await device.lost;
     expect(info.reason).toBe('destroyed');
+    // The next engine probes a new device.
+    const c = (await createEngine(loaded, { ...size, gpu })) as GpuEngine;
+    expect(c.device).not.toBe(device);
+    await c.step(1);
+    c.destroy();
+    await c.device.lost;
+  });
+
+  it('an engine that fails to build gives its lease back', async () => {
+    const dawn = gpuHandle?.gpu;
+    if (!dawn) throw new Error('no GPU object');
+    const gpu = hardwareGpu(dawn);
+    await expect(createEngine({ model: golden.model }, { ...size, gpu, dt: -1 })).rejects.toBeInstanceOf(EngineConfigError);
+    expect(sharedDeviceLeases(gpu)).toBe(0);
   });
 
   it('create/destroy many engines leaves no live buffers (counted on the device)', async () => {
