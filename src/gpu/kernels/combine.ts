@@ -1,0 +1,67 @@
+import { EngineConfigError } from '../../errors.js';
+import type { StepPlan } from '../../solver.js';
+import { encodeParams, entries, KERNELS, MAX_COMBINE_TERMS } from '../layout.js';
+import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext } from './context.js';
+
+// Uniform blocks of the plan's combine ops share one buffer, one 256-byte slot each
+// (minUniformBufferOffsetAlignment is at most 256).
+const UNIFORM_SLOT = 256;
+
+/** The stage-combination kernel (shaders/combine.wgsl): out = base + dt * sum coef k[stage]. Owns the dt map and the plan's coefficients. */
+export class CombineKernel {
+  private readonly params: GPUBuffer;
+  private readonly dt: GPUBuffer;
+  private readonly groups = new BindGroupCache();
+  /** Uniform slot of each combine op of the plan, by op index. */
+  private slots: number[] = [];
+
+  constructor(
+    private readonly ctx: KernelContext,
+    private readonly k: KBuffer,
+    maxCombines: number,
+  ) {
+    this.params = ctx.res.buffer('nca combine params', UNIFORM_SLOT * maxCombines, GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
+    this.dt = ctx.res.buffer('nca dt map', ctx.width * ctx.height * 4, GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_DST);
+  }
+
+  /** Writes one uniform slot per combine op of the plan. */
+  setPlan(plan: StepPlan): void {
+    const slots: number[] = [];
+    let slot = 0;
+    for (const op of plan.ops) {
+      slots.push(slot);
+      if (op.kind !== 'combine') continue;
+      if (op.terms.length > MAX_COMBINE_TERMS) throw new EngineConfigError('solver', `more than ${MAX_COMBINE_TERMS} terms in one combination`);
+      const coef = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.coef ?? 0);
+      const stage = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.stage ?? 0);
+      const params = encodeParams('combine', { width: this.ctx.width, height: this.ctx.height, n_terms: op.terms.length, k_stride: this.k.stride / 16, coef, stage });
+      this.ctx.device.queue.writeBuffer(this.params, slot * UNIFORM_SLOT, params);
+      slot++;
+    }
+    this.slots = slots;
+  }
+
+  /** dt as a validated H x W map. */
+  setDt(dt: Float32Array): void {
+    this.ctx.device.queue.writeBuffer(this.dt, 0, dt);
+  }
+
+  /** out = base + dt * sum coef k[stage] with the coefficients of the plan's op `opIndex`. */
+  encode(pass: GPUComputePassEncoder, opIndex: number, base: GPUBuffer, out: GPUBuffer): void {
+    const slot = this.slots[opIndex] ?? 0;
+    const group = this.groups.get([slot, base, out], () =>
+      this.ctx.device.createBindGroup({
+        label: `nca combine slot ${slot} ${base.label} -> ${out.label}`,
+        layout: this.ctx.pipelines.layouts.combine,
+        entries: entries('combine', {
+          params: { buffer: this.params, offset: slot * UNIFORM_SLOT, size: KERNELS.combine.params.size },
+          base: { buffer: base },
+          k: { buffer: this.k.buffer },
+          dt: { buffer: this.dt },
+          out: { buffer: out },
+        }),
+      }),
+    );
+    dispatchCells(this.ctx, pass, this.ctx.pipelines.compute('combine'), group);
+  }
+}
