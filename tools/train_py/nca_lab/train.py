@@ -67,7 +67,7 @@ class TrainConfig:
     overflow_weight: float = 1.0  # weight of sum |s - clamp(s, -1, 1)|
     channels: int = 12  # NCA state channels
     hidden: int = 96  # NCA hidden width
-    noise_level: float = 1.0  # seed noise amplitude
+    noise_level: float = 0.15  # seed noise amplitude (the seed paper's notebook: 0.15 for every texture)
     seed: int = 0  # seeds every RNG: weights, pool, rollout lengths, loss sampling
     checkpoint_every: int = 100  # iterations between checkpoints
     export: bool = True  # write the browser model folder at the end
