@@ -17,7 +17,7 @@ from pathlib import Path
 
 import torch
 
-from .model import FEATURES_PER_CHANNEL, NCAConfig, NoiseNCA
+from .model import FEATURES_PER_CHANNEL, NCAConfig, NoiseNCA, check_finite_weights
 from .model_format import ModelFormatError, load_model_file
 from .pickled_module import NOTEBOOK_CLASS, read_pickled_module
 from .safe_load import CheckpointError, UnsafeCheckpointError, load_checkpoint, map_device
@@ -81,7 +81,10 @@ def model_from_state_dict(state: dict, noise_level: float) -> NoiseNCA:
         )
     if not all(torch.isfinite(t).all() for t in (w1, b1, w2)):
         raise CheckpointError("checkpoint weights contain non-finite values")
-    model = NoiseNCA(NCAConfig(channels, hidden, noise_level))
+    try:
+        model = NoiseNCA(NCAConfig(channels, hidden, noise_level))
+    except ValueError as e:
+        raise CheckpointError(f"the checkpoint's model is outside the model limits: {e}") from None
     model.load_state_dict({"w1.weight": w1, "w1.bias": b1, "w2.weight": w2})
     return model
 
@@ -143,8 +146,41 @@ def load_any_model(
     without one. solver / solver_pattern give an imported file's training solver; files that
     record theirs keep it, and a `solver` that contradicts it is an error.
     """
-    p = Path(path)
-    dev = map_device(device)
+    model, meta = _load_any_model(Path(path), noise_level, solver, solver_pattern, map_device(device))
+    try:
+        check_finite_weights(model, str(path))  # every format: a broken model must not pass for a diverging one
+    except ValueError as e:
+        raise CheckpointError(str(e)) from None
+    return model, meta
+
+
+def _from_training_checkpoint(raw: dict, p: Path) -> tuple[NoiseNCA, dict]:
+    from .train import MODEL_KEYS, read_training_checkpoint, training_metadata
+
+    cfg = read_training_checkpoint(raw, p, MODEL_KEYS)
+    try:
+        model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
+    except ValueError as e:
+        raise CheckpointError(f"{p}: its config is outside the model limits: {e}") from None
+    load_weights(model, raw["model"], p)
+    meta = training_metadata(cfg, raw["texture_losses"], raw["seconds"], raw.get("exact_resume", True))
+    return model, meta
+
+
+def load_weights(model: NoiseNCA, state: object, p: Path) -> None:
+    """Load a state dict, with a one-line error naming the file for wrong keys or shapes."""
+    want = {k: tuple(v.shape) for k, v in model.state_dict().items()}
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise CheckpointError(f"{p}: its model entry is not a state dict of tensors")
+    if set(state) != set(want):
+        raise CheckpointError(f"{p}: its model holds {', '.join(sorted(map(str, state)))}; expected {', '.join(sorted(want))}")
+    wrong = [f"{k} is {list(state[k].shape)}, not {list(shape)}" for k, shape in want.items() if tuple(state[k].shape) != shape]
+    if wrong:
+        raise CheckpointError(f"{p}: weights do not fit the model its config describes: {'; '.join(wrong)}")
+    model.load_state_dict(state)
+
+
+def _load_any_model(p: Path, noise_level: float | None, solver: str | None, solver_pattern: str | None, dev: torch.device) -> tuple[NoiseNCA, dict]:
     if p.is_dir() or p.suffix == ".json":
         model, meta = load_model_file(p)
         return model.to(dev), _recorded_solver(meta, solver, solver_pattern, p)
@@ -152,12 +188,7 @@ def load_any_model(
         raise CheckpointError(f"model path {p} does not exist")
     raw, fmt = _read_pt(p, dev)
     if isinstance(raw, dict) and "config" in raw and "model" in raw:  # our training checkpoint
-        from .train import TrainConfig, training_metadata
-
-        cfg = TrainConfig.from_dict(raw["config"])
-        model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
-        model.load_state_dict(raw["model"])
-        meta = training_metadata(cfg, raw["texture_losses"], raw["seconds"], raw.get("exact_resume", True))
+        model, meta = _from_training_checkpoint(raw, p)
         return model.to(dev), _recorded_solver(meta, solver, solver_pattern, p)
     if isinstance(raw, dict) and isinstance(raw.get("state_dict"), dict):
         raw = raw["state_dict"]

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from .checkpoint_import import load_any_model
 from .images import load_target, save_rgb
 from .loss import TextureLoss
-from .model import NoiseNCA, to_display_rgb, to_rgb
+from .model import NoiseNCA, check_finite_weights, check_noise_level, to_display_rgb, to_rgb
 from .device import resolve_device
 from .solvers import get_tableau
 from .stack import FIELD_IMPLS, ModelStack
@@ -66,11 +66,16 @@ class PointResult:
     final_rgb: torch.Tensor  # [3, H, W] of run 0 at the end
 
 
-def _check(cfg: EvalConfig) -> None:
+def check_config(cfg: EvalConfig) -> None:
+    """Refuse bad settings before any work: bad input must never be reported as divergence."""
     for s in cfg.solvers:
         get_tableau(s)
     if not cfg.models:
         raise ValueError("no models to evaluate")
+    if not (math.isfinite(cfg.divergence_bound) and cfg.divergence_bound > 0):
+        raise ValueError(f"divergence_bound must be a positive finite number, got {cfg.divergence_bound}")
+    if cfg.noise_level is not None:
+        check_noise_level(cfg.noise_level)
     if any(not (d > 0 and math.isfinite(d)) for d in cfg.dts):
         raise ValueError(f"every dt must be positive, got {cfg.dts}")
     if not 0 < cfg.window <= cfg.horizon:
@@ -231,7 +236,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
 
     The models still to evaluate run together, in batches of cfg.batch_cells cells: one
     batched rollout per (test solver, dt) for all of them (run_points)."""
-    _check(cfg)
+    check_config(cfg)
     configure_threads()
     device = resolve_device(cfg.device)
     out = Path(cfg.out)
@@ -243,6 +248,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
         label = model_label(model_path)
         partial = out / "partial" / f"{label}.json"
         model, meta = load_any_model(model_path, cfg.noise_level, solver=cfg.train_solver, solver_pattern=cfg.solver_pattern, device=device)
+        check_finite_weights(model, model_path)  # load_any_model refuses them too; a result must never depend on that
         digest = weights_digest(model)
         cached = _cached_rows(partial, settings, digest)
         if cached is not None:

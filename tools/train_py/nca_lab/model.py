@@ -7,6 +7,8 @@ Noise-NCA code so its checkpoints load as they are.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import asdict, dataclass
 
 import torch
@@ -42,6 +44,29 @@ def raw_stencils(split: str = "separable") -> torch.Tensor:
 
 Spacing = float | torch.Tensor  # a scalar, or a per-pixel map broadcastable to [B, 1, H, W]
 
+# The browser loader's limits on a model (src/model.ts MODEL_LIMITS and its noise_level check;
+# tests/test_constants.py compares the two). Every model built here lies inside them, so no
+# exporter can write a model the loader refuses, and no bad seed noise reaches a rollout.
+MODEL_LIMITS = {
+    "channels": (3, 64),  # inclusive; channels 0..2 are RGB
+    "hidden": (1, 1024),  # inclusive
+    "noise_level": (0.0, 100.0),  # (lo, hi]: positive, finite, at most 100
+}
+
+
+def check_noise_level(value: float, name: str = "noise_level") -> float:
+    lo, hi = MODEL_LIMITS["noise_level"]
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and lo < value <= hi):
+        raise ValueError(f"{name} must be a finite number in ({lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+def check_size(value: int, name: str) -> int:
+    lo, hi = MODEL_LIMITS[name]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return value
+
 
 @dataclass
 class NCAConfig:
@@ -51,6 +76,9 @@ class NCAConfig:
     laplacian_split: str = "separable"  # lap_x / lap_y pair used at dx != dy, one of LAPLACIAN_SPLITS
 
     def __post_init__(self) -> None:
+        check_size(self.channels, "channels")
+        check_size(self.hidden, "hidden")
+        check_noise_level(self.noise_level)
         if self.laplacian_split not in _LAP_X:
             raise ValueError(f"laplacian_split must be one of {LAPLACIAN_SPLITS}, got {self.laplacian_split!r}")
 
@@ -138,6 +166,13 @@ class NoiseNCA(nn.Module):
 
     def forward(self, s: torch.Tensor, tableau: Tableau, dt: float = 1.0) -> torch.Tensor:
         return self.step(s, tableau, dt)
+
+
+def check_finite_weights(model: NoiseNCA, where: str) -> None:
+    """Refuse a model with NaN or infinite weights: its rollouts would be reported as divergence."""
+    bad = [name for name, t in model.state_dict().items() if not torch.isfinite(t).all()]
+    if bad:
+        raise ValueError(f"{where}: non-finite weights (NaN or inf) in {', '.join(bad)}; this is a broken model, not a diverging one")
 
 
 def to_rgb(s: torch.Tensor) -> torch.Tensor:

@@ -13,7 +13,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .evaluate import EvalConfig, read_results, write_results
+from .evaluate import EvalConfig, check_config, read_results, write_results
 from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
@@ -178,7 +178,9 @@ def study_models(models: list[str], ecfg: EvalConfig, out: Path, ex: Execution |
     Each model's texture and training solver come from its metadata, or for imports from
     ecfg.texture / train_solver / solver_pattern."""
     ex = ex or Execution()
-    rows = evaluate_all(replace(ecfg, models=models, out=str(out / "eval")), ex)
+    ecfg = replace(ecfg, models=models, out=str(out / "eval"))
+    check_config(ecfg)  # here, before any job starts
+    rows = evaluate_all(ecfg, ex)
     return {"tables": write_tables(rows, out, out / "eval" / "images"), "rows": rows}
 
 

@@ -27,7 +27,7 @@ import re
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +78,21 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
+        """A config as a checkpoint saved it. Unknown and missing settings are errors (a default
+        standing in for what the run used would be silently wrong), except the execution
+        settings of RESUME_FREE, which older checkpoints lack."""
+        if not isinstance(d, dict):
+            raise ValueError(f"the config is a {type(d).__name__}, not a mapping")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(map(str, set(d) - names))
+        missing = sorted(names - set(d) - set(RESUME_FREE))
+        if unknown or missing:
+            raise ValueError("the config " + "; ".join(
+                ([f"has unknown settings {', '.join(unknown)}"] if unknown else []) + ([f"lacks {', '.join(missing)}"] if missing else [])
+            ))  # fmt: skip
         d = dict(d)
+        if not isinstance(d.get("lr_milestones", ()), (list, tuple)):
+            raise ValueError(f"the config's lr_milestones is {d['lr_milestones']!r}, not a list")
         d["lr_milestones"] = tuple(d.get("lr_milestones", cls.lr_milestones))
         return cls(**d)
 
@@ -102,13 +116,42 @@ def _check(cfg: TrainConfig) -> None:
     if cfg.field_impl not in FIELD_IMPLS:
         raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
     resolve_device(cfg.device)
-    for name in ("iterations", "seed_size", "pool_size", "batch_size", "reseed_every", "checkpoint_every", "channels", "hidden"):
+    for name in ("iterations", "seed_size", "pool_size", "batch_size", "reseed_every", "checkpoint_every"):
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be at least 1, got {getattr(cfg, name)}")
+    NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level)  # inside the model limits, which the browser loader enforces
 
 
 def checkpoint_path(out_dir: Path) -> Path:
     return out_dir / "checkpoint.pt"
+
+
+# What a training checkpoint holds ("exact_resume" and "pool" are optional: older ones lack them);
+# reading its model (nca-eval, nca-export) needs only the first four.
+CHECKPOINT_KEYS = ("config", "model", "texture_losses", "seconds", "iteration", "optimizer", "scheduler", "fresh_seed", "losses", "rng")
+MODEL_KEYS = CHECKPOINT_KEYS[:4]
+
+
+def read_training_checkpoint(state: object, path: Path, keys: tuple[str, ...] = CHECKPOINT_KEYS) -> TrainConfig:
+    """The config of a loaded training checkpoint, after checking that it has the entries `keys`
+    (all of them for a resume); one-line errors (ValueError) name the file and what is wrong."""
+    if not isinstance(state, dict):
+        raise ValueError(f"{path} holds a {type(state).__name__}, not an nca-train checkpoint")
+    missing = [k for k in keys if k not in state]
+    if missing:
+        raise ValueError(f"{path} is not a complete nca-train checkpoint: it lacks {', '.join(missing)}")
+    for key in ("iteration", "fresh_seed"):
+        if key in state and (isinstance(state[key], bool) or not isinstance(state[key], int) or state[key] < 0):
+            raise ValueError(f"{path}: {key} must be a non-negative integer, got {state[key]!r}")
+    for key in ("losses", "texture_losses"):
+        if key in state and not (isinstance(state[key], list) and len(state[key]) == state.get("iteration", len(state[key]))):
+            raise ValueError(f"{path}: {key} must be a list of one loss per iteration")
+    if isinstance(state["seconds"], bool) or not isinstance(state["seconds"], (int, float)):
+        raise ValueError(f"{path}: seconds must be a number, got {state['seconds']!r}")
+    try:
+        return TrainConfig.from_dict(state["config"])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{path}: {e}") from None
 
 
 LEGACY_POOL = "pool.pt"  # the pool's name before pools were tagged (checkpoints without a "pool" entry)
@@ -271,17 +314,28 @@ class _Run:
         if not ckpt.exists():
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
         state = load_checkpoint(ckpt, device)  # weights only: a checkpoint's code never runs
-        saved = TrainConfig.from_dict(state["config"])
+        saved = read_training_checkpoint(state, ckpt)
         if asdict(saved) | RESUME_FREE != asdict(cfg) | RESUME_FREE:
-            raise ValueError(f"--resume: {ckpt} was written with a different configuration; only --iterations and the device settings may change")
-        self.model.load_state_dict(state["model"])
-        self.opt.load_state_dict(state["optimizer"])
-        self.sched.load_state_dict(state["scheduler"])
+            changed = sorted(k for k, v in asdict(saved).items() if k not in RESUME_FREE and asdict(cfg)[k] != v)
+            raise ValueError(
+                f"--resume: {ckpt} was written with a different configuration ({', '.join(changed)}); only --iterations and the device settings may change"
+            )
+        from .checkpoint_import import load_weights
+
+        load_weights(self.model, state["model"], ckpt)
+        try:
+            self.opt.load_state_dict(state["optimizer"])
+            self.sched.load_state_dict(state["scheduler"])
+            self.rng.state = state["rng"]["torch"]
+            self.numpy_rng, self.python_rng = state["rng"]["numpy"], state["rng"]["python"]
+            torch.Generator().set_state(self.rng.state)  # each state tried on a throwaway generator
+            np.random.RandomState().set_state(self.numpy_rng)
+            random.Random().setstate(self.python_rng)
+        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as e:
+            raise ValueError(f"--resume: {ckpt} is damaged (optimizer, scheduler or RNG state): {type(e).__name__}: {e}") from None
         self.fresh_seed, self.losses, self.texture_losses = state["fresh_seed"], state["losses"], state["texture_losses"]
         self.iteration, self.seconds = state["iteration"], state["seconds"]
         self.exact_resume = state.get("exact_resume", True)  # stays false once a resume was inexact
-        self.rng.state = state["rng"]["torch"]
-        self.numpy_rng, self.python_rng = state["rng"]["numpy"], state["rng"]["python"]
         name = state.get("pool", LEGACY_POOL)
         if not isinstance(name, str) or not _POOL_NAME.fullmatch(name):
             raise ValueError(f"--resume: {ckpt} names its pool {name!r}, which is not a pool file name")
