@@ -1,0 +1,109 @@
+import type { BackendChoice } from '../backend.js';
+import type { RenderView } from '../engine.js';
+import { defaultSolver } from '../engine-core.js';
+import type { AnyEngine } from '../factory.js';
+import type { LoadedModel } from '../load.js';
+import type { SolverName } from '../tableaux.js';
+import type { ManifestEntry } from './manifest.js';
+import type { Picker } from './picker.js';
+import type { Ui } from './ui.js';
+import { type DemoState, serializeState } from './url-state.js';
+
+// The demo's whole state in one object, handed to every module (panels, controls, brush,
+// snapshot, keyboard, picker, loop, test hook): no module keeps state of its own.
+
+export interface Panel {
+  readonly engine: AnyEngine;
+  readonly canvas: HTMLCanvasElement;
+  diverged: { step: number; reason: string } | undefined;
+}
+
+export interface DemoApp {
+  readonly ui: Ui;
+  /** Everything the URL holds (src/demo/url-state.ts). */
+  readonly state: DemoState;
+  models: ManifestEntry[];
+  picker: Picker | undefined;
+  loaded: LoadedModel | undefined;
+  loadedUrl: string;
+  choice: BackendChoice | undefined;
+  panels: Panel[];
+  /** The demo's one work queue: steps, resets, brush strokes, rebuilds, in call order. */
+  chain: Promise<void>;
+  pending: number;
+  eraseCount: number;
+  autoResets: number;
+  lastError: string | undefined;
+  readonly stats: { frames: number; steps: number; since: number };
+}
+
+export function createApp(ui: Ui, state: DemoState): DemoApp {
+  return {
+    ui,
+    state,
+    models: [],
+    picker: undefined,
+    loaded: undefined,
+    loadedUrl: '',
+    choice: undefined,
+    panels: [],
+    chain: Promise.resolve(),
+    pending: 0,
+    eraseCount: 0,
+    autoResets: 0,
+    lastError: undefined,
+    stats: { frames: 0, steps: 0, since: performance.now() },
+  };
+}
+
+export function setStatus(app: DemoApp, text: string, kind: 'info' | 'error' | 'cpu' = 'info'): void {
+  app.ui.status.textContent = text;
+  app.ui.status.dataset['kind'] = kind;
+}
+
+export function reportError(app: DemoApp, e: unknown): void {
+  const message = e instanceof Error ? `${e.name}: ${e.message}` : String(e);
+  app.lastError = message;
+  setStatus(app, message, 'error');
+  console.error(e);
+}
+
+/** Serialises every engine operation (steps, resets, rebuilds) in call order. */
+export function enqueue(app: DemoApp, fn: () => Promise<void> | void): Promise<void> {
+  app.pending++;
+  app.chain = app.chain
+    .then(fn)
+    .catch((e: unknown) => reportError(app, e))
+    .finally(() => {
+      app.pending--;
+    });
+  return app.chain;
+}
+
+export function current(app: DemoApp): ManifestEntry | undefined {
+  return app.models.find((m) => m.id === app.state.model);
+}
+
+export function solverOf(app: DemoApp, i: number): SolverName {
+  return i === 0 ? (app.state.solver ?? (app.loaded ? defaultSolver(app.loaded.model) : 'euler')) : app.state.solver2;
+}
+
+export function dtOf(app: DemoApp, i: number): number {
+  return i === 0 ? app.state.dt : app.state.dt2;
+}
+
+export function view(app: DemoApp): RenderView {
+  return app.state.view < 0 ? { kind: 'rgb' } : { kind: 'channel', channel: app.state.view };
+}
+
+export function updateUrl(app: DemoApp): void {
+  history.replaceState(null, '', `${location.pathname}${serializeState(app.state)}`);
+}
+
+export function fill(select: HTMLSelectElement, options: readonly (readonly [string, string])[]): void {
+  select.replaceChildren(...options.map(([value, label]) => new Option(label, value)));
+}
+
+export function solverLabel(s: SolverName): string {
+  return s === 'heun' ? 'heun (improved Euler)' : s;
+}

@@ -1,0 +1,55 @@
+import { pcg, seededValue } from '../noise.js';
+import { type DemoApp, enqueue } from './app.js';
+import { render } from './view.js';
+
+// The eraser: cells under the brush go back to fresh seeded noise on every panel.
+
+export function eraseAt(app: DemoApp, cx: number, cy: number): Promise<void> {
+  const radius = Math.max(1, Math.min(64, Number(app.ui.brushRadius.value) || 6));
+  return enqueue(app, async () => {
+    if (!app.loaded) return;
+    const { channels, noiseLevel } = app.loaded.model;
+    const size = app.state.size;
+    const plane = size * size;
+    // Fresh noise for each stroke, hashed only for the brushed cells.
+    const seedHash = pcg((app.state.seed + 0x9e3779b9 + app.eraseCount++) >>> 0);
+    for (const p of app.panels) {
+      const s = await p.engine.readState();
+      for (let dy = -radius; dy <= radius; dy++) {
+        for (let dx = -radius; dx <= radius; dx++) {
+          if (dx * dx + dy * dy > radius * radius) continue;
+          const x = (((cx + dx) % size) + size) % size;
+          const y = (((cy + dy) % size) + size) % size;
+          const i = y * size + x;
+          for (let c = 0; c < channels; c++) s[c * plane + i] = seededValue(seedHash, i, c, channels, noiseLevel);
+        }
+      }
+      await p.engine.writeState(s);
+    }
+    render(app);
+  });
+}
+
+export function attachBrush(app: DemoApp, canvas: HTMLCanvasElement): void {
+  const { ui } = app;
+  let down = false;
+  const at = (e: PointerEvent): void => {
+    if (!ui.brush.checked) return;
+    const rect = canvas.getBoundingClientRect();
+    const x = Math.floor(((e.clientX - rect.left) / rect.width) * app.state.size);
+    const y = Math.floor(((e.clientY - rect.top) / rect.height) * app.state.size);
+    void eraseAt(app, x, y);
+  };
+  canvas.addEventListener('pointerdown', (e) => {
+    if (!ui.brush.checked) return;
+    down = true;
+    canvas.setPointerCapture(e.pointerId);
+    at(e);
+  });
+  canvas.addEventListener('pointermove', (e) => {
+    if (down && app.pending < 2) at(e);
+  });
+  canvas.addEventListener('pointerup', () => {
+    down = false;
+  });
+}

@@ -1,0 +1,128 @@
+import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
+import { type DemoApp, enqueue, fill, solverLabel } from './app.js';
+import { rebuild, resetAll, stepAll } from './panels.js';
+import { saveSnapshot } from './snapshot.js';
+import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, roundDt, SPACING_RANGE, ZOOMS } from './url-state.js';
+import { applyZoom, render, syncControls } from './view.js';
+
+// The control panel: every control writes the state, then the engines or the view follow.
+
+export function setDt(app: DemoApp, i: number, v: number): void {
+  const dt = roundDt(v);
+  if (i === 0) app.state.dt = dt;
+  else app.state.dt2 = dt;
+  app.panels[i]?.engine.setDt(dt);
+  syncControls(app);
+}
+
+export function setSolver(app: DemoApp, i: number, s: SolverName): void {
+  if (i === 0) app.state.solver = s;
+  else app.state.solver2 = s;
+  app.panels[i]?.engine.setSolver(s);
+  syncControls(app);
+}
+
+export function togglePlay(app: DemoApp): void {
+  const { state } = app;
+  state.playing = !state.playing;
+  if (state.playing && state.stop > 0 && (app.panels[0]?.engine.steps ?? 0) >= state.stop) state.stop = 0;
+  syncControls(app);
+}
+
+export function singleStep(app: DemoApp): void {
+  app.state.playing = false;
+  syncControls(app);
+  void enqueue(app, async () => {
+    await stepAll(app, 1);
+    render(app);
+  });
+}
+
+export function setZoom(app: DemoApp, z: number): void {
+  app.state.zoom = z;
+  applyZoom(app);
+  syncControls(app);
+}
+
+/** The picker's choice: loads the model with its training solver. */
+export function pickModel(app: DemoApp, id: string): void {
+  if (app.state.model === id) return;
+  app.state.model = id;
+  app.state.solver = undefined; // the new model's training solver
+  app.picker?.select(id);
+  void enqueue(app, () => rebuild(app));
+}
+
+/** Fills the selects and attaches every control's listener. */
+export function wireControls(app: DemoApp): void {
+  const { ui, state } = app;
+  const solverOptions = SOLVER_NAMES.map((s) => [s, solverLabel(s)] as const);
+  fill(ui.solver, solverOptions);
+  fill(ui.solver2, solverOptions);
+  fill(
+    ui.size,
+    GRID_SIZES.map((s) => [String(s), `${s} × ${s}`] as const),
+  );
+  fill(
+    ui.zoom,
+    ZOOMS.map((z) => [String(z), `${z}×`] as const),
+  );
+  ui.dt.min = ui.dt2.min = String(Math.log10(DT_MIN));
+  ui.dt.max = ui.dt2.max = String(Math.log10(DT_MAX));
+
+  ui.play.addEventListener('click', () => togglePlay(app));
+  ui.step.addEventListener('click', () => singleStep(app));
+  ui.reset.addEventListener('click', () => {
+    const seed = Number(ui.seed.value);
+    if (Number.isInteger(seed) && seed >= 0 && seed <= 0xffffffff) state.seed = seed;
+    syncControls(app);
+    void enqueue(app, () => resetAll(app));
+  });
+  ui.seed.addEventListener('change', () => ui.reset.click());
+  ui.snapshot.addEventListener('click', () => void saveSnapshot(app));
+  ui.solver.addEventListener('change', () => setSolver(app, 0, ui.solver.value as SolverName));
+  ui.solver2.addEventListener('change', () => setSolver(app, 1, ui.solver2.value as SolverName));
+  ui.dt.addEventListener('input', () => setDt(app, 0, 10 ** Number(ui.dt.value)));
+  ui.dt2.addEventListener('input', () => setDt(app, 1, 10 ** Number(ui.dt2.value)));
+  ui.spf.addEventListener('change', () => {
+    const v = Math.round(Number(ui.spf.value));
+    state.spf = Number.isFinite(v) ? Math.min(64, Math.max(1, v)) : 1;
+    syncControls(app);
+  });
+  ui.autoReset.addEventListener('change', () => {
+    state.autoReset = ui.autoReset.checked;
+    syncControls(app);
+    if (state.autoReset && app.panels.some((p) => p.diverged)) void enqueue(app, () => resetAll(app));
+  });
+  ui.size.addEventListener('change', () => {
+    state.size = Number(ui.size.value);
+    void enqueue(app, () => rebuild(app));
+  });
+  ui.zoom.addEventListener('change', () => setZoom(app, Number(ui.zoom.value)));
+  const spacing = (): void => {
+    const ok = (v: number): boolean => Number.isFinite(v) && v >= SPACING_RANGE[0] && v <= SPACING_RANGE[1];
+    const dx = Number(ui.dx.value);
+    const dy = Number(ui.dy.value);
+    if (ok(dx)) state.dx = dx;
+    if (ok(dy)) state.dy = dy;
+    for (const p of app.panels) p.engine.setSpacing(state.dx, state.dy);
+    syncControls(app);
+  };
+  ui.dx.addEventListener('change', spacing);
+  ui.dy.addEventListener('change', spacing);
+  ui.view.addEventListener('change', () => {
+    state.view = Number(ui.view.value);
+    syncControls(app);
+    void enqueue(app, () => render(app));
+  });
+  ui.brush.addEventListener('change', () => document.body.classList.toggle('brush', ui.brush.checked));
+  ui.backend.addEventListener('change', () => {
+    state.backend = ui.backend.value as DemoState['backend'];
+    app.lastError = undefined;
+    void enqueue(app, () => rebuild(app));
+  });
+  ui.compare.addEventListener('change', () => {
+    state.compare = ui.compare.checked;
+    void enqueue(app, () => rebuild(app));
+  });
+}

@@ -1,0 +1,42 @@
+import type { DemoApp } from './app.js';
+import { enqueue } from './app.js';
+import { eraseAt } from './brush.js';
+import { stepAll } from './panels.js';
+import { composite } from './snapshot.js';
+import type { DemoState } from './url-state.js';
+import { render } from './view.js';
+
+/** The test and console hook, window.ncaDemo: read-only views of the state and the idle promise. */
+export function demoHook(app: DemoApp) {
+  return {
+    state: (): Readonly<DemoState> => ({ ...app.state }),
+    steps: (): number[] => app.panels.map((p) => p.engine.steps),
+    backend: (): string | undefined => app.choice?.backend,
+    diverged: (): boolean[] => app.panels.map((p) => p.diverged !== undefined),
+    idle: (): Promise<void> => app.chain,
+    /** RGBA of the panels at one pixel per cell (rendered just before reading). */
+    pixels: async (): Promise<{ width: number; height: number; data: number[] }> => {
+      await app.chain;
+      const c = composite(app);
+      const d = c.getContext('2d')?.getImageData(0, 0, c.width, c.height);
+      if (!d) throw new Error('no pixels');
+      return { width: d.width, height: d.height, data: Array.from(d.data) };
+    },
+    readState: async (i = 0): Promise<number[]> => {
+      await app.chain;
+      const p = app.panels[i];
+      return p ? Array.from(await p.engine.readState()) : [];
+    },
+    erase: (x: number, y: number): Promise<void> => eraseAt(app, x, y),
+    /** n steps on every panel, then a render (what a frame does, without the loop). */
+    run: (n: number): Promise<void> =>
+      enqueue(app, async () => {
+        await stepAll(app, n);
+        render(app);
+      }),
+  };
+}
+
+export function installHook(app: DemoApp): void {
+  (window as unknown as { ncaDemo: ReturnType<typeof demoHook> }).ncaDemo = demoHook(app);
+}

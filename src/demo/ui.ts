@@ -1,0 +1,47 @@
+// The page's elements (index.html), looked up once.
+
+const $ = <T extends HTMLElement>(id: string): T => {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`#${id} is missing from index.html`);
+  return el as T;
+};
+
+export function findUi() {
+  return {
+    status: $<HTMLParagraphElement>('status'),
+    app: $<HTMLElement>('app'),
+    modelList: $<HTMLDivElement>('model-list'),
+    boxes: [$<HTMLDivElement>('box-a'), $<HTMLDivElement>('box-b')] as const,
+    labels: [$<HTMLSpanElement>('label-a'), $<HTMLSpanElement>('label-b')] as const,
+    divs: [$<HTMLSpanElement>('div-a'), $<HTMLSpanElement>('div-b')] as const,
+    panelB: $<HTMLElement>('panel-b'),
+    engineInfo: $<HTMLSpanElement>('engine-info'),
+    stepCount: $<HTMLOutputElement>('step-count'),
+    fps: $<HTMLOutputElement>('fps'),
+    sps: $<HTMLOutputElement>('sps'),
+    play: $<HTMLButtonElement>('play'),
+    step: $<HTMLButtonElement>('step'),
+    seed: $<HTMLInputElement>('seed'),
+    reset: $<HTMLButtonElement>('reset'),
+    snapshot: $<HTMLButtonElement>('snapshot'),
+    solver: $<HTMLSelectElement>('solver'),
+    dt: $<HTMLInputElement>('dt'),
+    dtValue: $<HTMLOutputElement>('dt-value'),
+    spf: $<HTMLInputElement>('spf'),
+    autoReset: $<HTMLInputElement>('autoreset'),
+    size: $<HTMLSelectElement>('size'),
+    zoom: $<HTMLSelectElement>('zoom'),
+    dx: $<HTMLInputElement>('dx'),
+    dy: $<HTMLInputElement>('dy'),
+    view: $<HTMLSelectElement>('view'),
+    brush: $<HTMLInputElement>('brush'),
+    brushRadius: $<HTMLInputElement>('brush-radius'),
+    backend: $<HTMLSelectElement>('backend'),
+    compare: $<HTMLInputElement>('compare'),
+    solver2: $<HTMLSelectElement>('solver2'),
+    dt2: $<HTMLInputElement>('dt2'),
+    dt2Value: $<HTMLOutputElement>('dt2-value'),
+  };
+}
+
+export type Ui = ReturnType<typeof findUi>;

@@ -1,0 +1,62 @@
+import { type DemoApp, dtOf, solverOf, updateUrl, view } from './app.js';
+
+// What the page shows of the state: the panels' canvases, their labels and readouts, and
+// the controls' values.
+
+export function render(app: DemoApp): void {
+  for (const p of app.panels) p.engine.render(p.canvas, view(app));
+  app.ui.stepCount.value = String(app.panels[0]?.engine.steps ?? 0);
+  document.body.dataset['steps'] = String(app.panels[0]?.engine.steps ?? 0);
+}
+
+export function showPanels(app: DemoApp): void {
+  const { ui } = app;
+  ui.panelB.hidden = !app.state.compare;
+  for (const [i, p] of app.panels.entries()) {
+    const label = ui.labels[i];
+    if (label) label.textContent = `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
+    const div = ui.divs[i];
+    if (div) {
+      div.dataset['diverged'] = p.diverged ? '1' : '0';
+      div.textContent = p.diverged ? `diverged at step ${p.diverged.step} (${p.diverged.reason})` : 'stable';
+    }
+  }
+}
+
+export function showPlaying(app: DemoApp): void {
+  const { ui, state } = app;
+  ui.play.textContent = state.playing ? 'Pause' : 'Play';
+  ui.play.setAttribute('aria-pressed', String(state.playing));
+  document.body.dataset['playing'] = state.playing ? '1' : '0';
+}
+
+export function applyZoom(app: DemoApp): void {
+  for (const p of app.panels) {
+    // Width only: the CSS keeps the canvas square and lets two panels shrink to fit side by side.
+    p.canvas.style.width = `${app.state.size * app.state.zoom}px`;
+  }
+}
+
+export function syncControls(app: DemoApp): void {
+  const { ui, state } = app;
+  ui.seed.value = String(state.seed);
+  ui.solver.value = solverOf(app, 0);
+  ui.dt.value = String(Math.log10(state.dt));
+  ui.dtValue.value = String(state.dt);
+  ui.spf.value = String(state.spf);
+  ui.autoReset.checked = state.autoReset;
+  ui.size.value = String(state.size);
+  ui.zoom.value = String(state.zoom);
+  ui.dx.value = String(state.dx);
+  ui.dy.value = String(state.dy);
+  ui.view.value = String(state.view);
+  ui.backend.value = state.backend;
+  ui.compare.checked = state.compare;
+  ui.solver2.value = state.solver2;
+  ui.dt2.value = String(Math.log10(state.dt2));
+  ui.dt2Value.value = String(state.dt2);
+  app.picker?.select(state.model);
+  showPlaying(app);
+  showPanels(app);
+  updateUrl(app);
+}
