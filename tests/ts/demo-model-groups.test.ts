@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
-import { deriveGroup, ManifestError, parseManifest } from '../../src/demo/manifest.js';
-import { groupModels, optionLabels, trainingSummary } from '../../src/demo/model-groups.js';
+import { deriveGroup, ManifestError, parseManifest } from '../../apps/demo/manifest.js';
+import { groupModels, optionLabels, trainingSummary } from '../../apps/demo/model-groups.js';
 
 // The demo's manifest parsing and the picker's grouping: one card per texture, size and
 // noise level, its models in tableau order; manifests without the grouping keys still load.

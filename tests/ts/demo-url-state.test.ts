@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { DEFAULT_STATE, type DemoState, parseState, roundDt, serializeState } from '../../src/demo/url-state.js';
+import { DEFAULT_STATE, type DemoState, parseState, roundDt, serializeState } from '../../apps/demo/url-state.js';
 
 // The demo's URL state: a link must reproduce the view, and a hand-edited URL with bad
 // values must fall back to the defaults rather than break the page.

@@ -2,11 +2,12 @@ import { readdirSync, readFileSync } from 'node:fs';
 import { join, relative, resolve } from 'node:path';
 import { describe, expect, it } from 'vitest';
 
-// The layout the runtime doc describes: no import cycles anywhere in src/, no module-level
-// mutable state in the demo (its state is one DemoApp object), and the runtime never
-// imports the apps (demo, widget).
+// The layout the runtime doc describes: src/ is the runtime library, apps/ holds the apps
+// that use it (demo, widget). No import cycles, the runtime never imports an app, the apps
+// never import each other, and the demo keeps no module-level mutable state (its state is
+// one DemoApp object).
 
-const SRC = resolve(import.meta.dirname, '..', '..', 'src');
+const ROOT = resolve(import.meta.dirname, '..', '..');
 
 function files(dir: string): string[] {
   return readdirSync(dir, { withFileTypes: true }).flatMap((e) => {
@@ -16,7 +17,7 @@ function files(dir: string): string[] {
   });
 }
 
-/** Value imports (type-only imports are erased) of a file, as absolute .ts paths inside src/. */
+/** Value imports (type-only imports are erased) of a file, as absolute .ts paths. */
 function imports(file: string): string[] {
   const text = readFileSync(file, 'utf8');
   const out: string[] = [];
@@ -30,9 +31,13 @@ function imports(file: string): string[] {
 }
 
 describe('source layout', () => {
-  const all = files(SRC);
+  const all = [...files(join(ROOT, 'src')), ...files(join(ROOT, 'apps'))];
   const graph = new Map(all.map((f) => [f, imports(f)]));
-  const name = (f: string): string => relative(SRC, f);
+  const name = (f: string): string => relative(ROOT, f);
+
+  it('finds the runtime and both apps', () => {
+    expect(all.map(name)).toEqual(expect.arrayContaining(['src/engine-core.ts', 'apps/demo/main.ts', 'apps/widget/index.ts']));
+  });
 
   it('has no import cycles', () => {
     const state = new Map<string, 'open' | 'done'>();
@@ -51,15 +56,19 @@ describe('source layout', () => {
     expect(cycles).toEqual([]);
   });
 
-  it('the runtime imports neither app (demo, widget)', () => {
-    const app = /^(demo|widget)\//;
-    for (const f of all.filter((p) => !app.test(name(p)))) {
-      for (const g of graph.get(f) ?? []) expect(name(g), name(f)).not.toMatch(app);
+  it('the runtime imports no app, and each app only itself and the runtime', () => {
+    for (const f of all) {
+      const home = name(f).startsWith('src/') ? 'src/' : name(f).split('/').slice(0, 2).join('/');
+      for (const g of graph.get(f) ?? []) {
+        const target = name(g);
+        if (home === 'src/') expect(target, name(f)).toMatch(/^src\//);
+        else expect(target.startsWith('src/') || target.startsWith(`${home}/`), `${name(f)} imports ${target}`).toBe(true);
+      }
     }
   });
 
   it('the demo keeps no module-level mutable state', () => {
-    for (const f of all.filter((p) => name(p).startsWith('demo/'))) {
+    for (const f of all.filter((p) => name(p).startsWith('apps/demo/'))) {
       expect(readFileSync(f, 'utf8').match(/^(let|var)\s/gm), name(f)).toBeNull();
     }
   });

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { parseAttributes } from '../../src/widget/attributes.js';
+import { parseAttributes } from '../../apps/widget/attributes.js';
 
 // <noise-nca> attribute validation: every bad value gets one message naming the attribute,
 // its value and what is allowed; good values give the configuration.

@@ -1,8 +1,8 @@
-import { chooseBackend } from '../backend.js';
-import { defaultSolver } from '../engine-core.js';
-import { type AnyEngine, createEngine } from '../factory.js';
-import { loadModel } from '../load.js';
-import type { SolverName } from '../tableaux.js';
+import { chooseBackend } from '../../src/backend.js';
+import { defaultSolver } from '../../src/engine-core.js';
+import { type AnyEngine, createEngine } from '../../src/factory.js';
+import { loadModel } from '../../src/load.js';
+import type { SolverName } from '../../src/tableaux.js';
 import { parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
 
 // <noise-nca src=".../model.json" solver="rk4" dt="0.5" seed="7" size="128">

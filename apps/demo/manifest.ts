@@ -1,4 +1,4 @@
-import { isSolverName, type SolverName } from '../tableaux.js';
+import { isSolverName, type SolverName } from '../../src/tableaux.js';
 
 // public/models/manifest.json (docs/model-format.md): the models the demo offers. Older
 // manifests without "group", "image_size" or "noise_level" still load: the group is then

@@ -1,5 +1,5 @@
-import { type BackendPreference, isBackendPreference } from '../backend.js';
-import { isSolverName, SOLVER_NAMES, type SolverName } from '../tableaux.js';
+import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
+import { isSolverName, SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
 
 // Validation of the <noise-nca> attributes: every problem is one message naming the
 // attribute, its value and what is allowed.

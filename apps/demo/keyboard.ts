@@ -1,4 +1,4 @@
-import { SOLVER_NAMES } from '../tableaux.js';
+import { SOLVER_NAMES } from '../../src/tableaux.js';
 import { type DemoApp, enqueue } from './app.js';
 import { setDt, setSolver, setZoom, singleStep, togglePlay } from './controls.js';
 import { saveSnapshot } from './snapshot.js';

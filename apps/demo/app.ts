@@ -1,9 +1,9 @@
-import type { BackendChoice } from '../backend.js';
-import type { RenderView } from '../engine.js';
-import { defaultSolver } from '../engine-core.js';
-import type { AnyEngine } from '../factory.js';
-import type { LoadedModel } from '../load.js';
-import type { SolverName } from '../tableaux.js';
+import type { BackendChoice } from '../../src/backend.js';
+import type { RenderView } from '../../src/engine.js';
+import { defaultSolver } from '../../src/engine-core.js';
+import type { AnyEngine } from '../../src/factory.js';
+import type { LoadedModel } from '../../src/load.js';
+import type { SolverName } from '../../src/tableaux.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
 import type { Ui } from './ui.js';
@@ -20,7 +20,7 @@ export interface Panel {
 
 export interface DemoApp {
   readonly ui: Ui;
-  /** Everything the URL holds (src/demo/url-state.ts). */
+  /** Everything the URL holds (apps/demo/url-state.ts). */
   readonly state: DemoState;
   models: ManifestEntry[];
   picker: Picker | undefined;

@@ -1,6 +1,6 @@
-import { chooseBackend } from '../backend.js';
-import { createEngine } from '../factory.js';
-import { loadModel } from '../load.js';
+import { chooseBackend } from '../../src/backend.js';
+import { createEngine } from '../../src/factory.js';
+import { loadModel } from '../../src/load.js';
 import { current, type DemoApp, dtOf, enqueue, fill, type Panel, reportError, setStatus, solverOf } from './app.js';
 import { attachBrush } from './brush.js';
 import type { ManifestEntry } from './manifest.js';

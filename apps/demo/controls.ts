@@ -1,4 +1,4 @@
-import { SOLVER_NAMES, type SolverName } from '../tableaux.js';
+import { SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
 import { type DemoApp, enqueue, fill, solverLabel } from './app.js';
 import { rebuild, resetAll, stepAll } from './panels.js';
 import { saveSnapshot } from './snapshot.js';

@@ -1,5 +1,5 @@
-import { type BackendPreference, isBackendPreference } from '../backend.js';
-import { isSolverName, type SolverName } from '../tableaux.js';
+import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
+import { isSolverName, type SolverName } from '../../src/tableaux.js';
 
 // The demo's state as URL query parameters: every control has one, so a link reproduces
 // the view. Unknown or out-of-range values fall back to the defaults.
