@@ -11,6 +11,9 @@ export const MODEL_LIMITS = {
   /** model.json text at most this long (the largest legal model is about 1.5 MB). */
   maxJsonChars: 16 * 1024 * 1024,
   maxNameChars: 256,
+  /** noise_level must lie in (minNoiseLevel, maxNoiseLevel]. */
+  minNoiseLevel: 0,
+  maxNoiseLevel: 100,
 } as const;
 
 export const FILTERS = ['identity', 'sobel_x', 'sobel_y', 'laplacian'] as const;
@@ -89,7 +92,9 @@ export function parseModel(json: unknown): NcaModel {
   checkFilters(root['filters']);
   const laplacianSplit = readSplit(root['laplacian_split']);
   const noiseLevel = asNumber(root['noise_level'], 'noise_level');
-  if (!(noiseLevel > 0 && noiseLevel <= 100)) throw new ModelRangeError('noise_level', `${noiseLevel} is outside (0, 100]`);
+  if (!(noiseLevel > MODEL_LIMITS.minNoiseLevel && noiseLevel <= MODEL_LIMITS.maxNoiseLevel)) {
+    throw new ModelRangeError('noise_level', `${noiseLevel} is outside (${MODEL_LIMITS.minNoiseLevel}, ${MODEL_LIMITS.maxNoiseLevel}]`);
+  }
 
   const weights = asObject(root['weights'], 'weights');
   if (weights['encoding'] !== 'base64-float32-le') {

@@ -14,7 +14,7 @@ type Grid = number[][];
 interface Constants {
   version: number;
   divergence_bound: number;
-  model_limits: { channels: [number, number]; hidden: [number, number] };
+  model_limits: { channels: [number, number]; hidden: [number, number]; noise_level: [number, number] };
   default_laplacian_split: string;
   filters: string[];
   stencils: Record<'identity' | 'sobel_x' | 'sobel_y' | 'laplacian', Grid>;
@@ -43,6 +43,11 @@ describe('constants contract (tests/fixtures/constants.json)', () => {
       const [lo, hi] = C.model_limits[field];
       for (const bad of [lo - 1, hi + 1]) expect(() => parseModel({ ...golden, [field]: bad }), `${field} ${bad}`).toThrow(ModelRangeError);
     }
+    // noise_level: (lo, hi].
+    const [lo, hi] = C.model_limits.noise_level;
+    expect([MODEL_LIMITS.minNoiseLevel, MODEL_LIMITS.maxNoiseLevel]).toEqual([lo, hi]);
+    for (const bad of [lo, hi + 1]) expect(() => parseModel({ ...golden, noise_level: bad }), `noise_level ${bad}`).toThrow(ModelRangeError);
+    expect(parseModel({ ...golden, noise_level: hi }).noiseLevel).toBe(hi);
   });
 
   it('filters, in feature order', () => {

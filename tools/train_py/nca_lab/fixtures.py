@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from .evaluate import DEFAULT_DIVERGENCE_BOUND
-from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
+from .model import FILTER_NAMES, LAPLACIAN_SPLITS, MODEL_LIMITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
 from .noise import pcg_hash, seeded_state_numpy
 from .solvers import TABLEAUX
@@ -32,10 +32,6 @@ GOLDEN_SETS = {
 }
 
 
-# What model_format.load_model_document accepts (inclusive ranges); tests/test_constants.py checks it.
-MODEL_LIMITS = {"channels": [3, 64], "hidden": [1, 1024]}
-
-
 def constants() -> dict:
     """The numbers both sides must agree on (constants.json): each test suite checks its own
     definitions against this file instead of copying them."""
@@ -44,7 +40,8 @@ def constants() -> dict:
     return {
         "version": 1,
         "divergence_bound": DEFAULT_DIVERGENCE_BOUND,
-        "model_limits": MODEL_LIMITS,
+        # channels and hidden: inclusive ranges; noise_level: (lo, hi].
+        "model_limits": {name: list(limits) for name, limits in MODEL_LIMITS.items()},
         "default_laplacian_split": NCAConfig.laplacian_split,
         "filters": list(FILTER_NAMES),
         # The four 3x3 stencils at dx = dy = 1 (row = y downwards, cross-correlation).

@@ -37,3 +37,12 @@ def test_model_reader_enforces_the_stated_limits(field):
     for bad in (lo - 1, hi + 1):
         with pytest.raises(ModelFormatError, match=f"{field} must be in \\[{lo}, {hi}\\]"):
             load_model_document({**doc, field: bad})
+
+
+def test_model_reader_enforces_the_noise_level_limits():
+    lo, hi = json.loads(FILE.read_text())["model_limits"]["noise_level"]  # (lo, hi]
+    doc = model_document(golden_model(), "limits", {"source": "test"})
+    for bad in (lo, hi + 1):
+        with pytest.raises(ModelFormatError, match="noise_level must be in"):
+            load_model_document({**doc, "noise_level": bad})
+    assert load_model_document({**doc, "noise_level": hi})[0].config.noise_level == hi
