@@ -197,7 +197,10 @@ def _load_any_model(p: Path, noise_level: float | None, solver: str | None, solv
     level = noise_level if noise_level is not None else _recorded_noise_level(raw, p)
     if level is None:
         raise CheckpointError(f"{p} is a Noise-NCA checkpoint without a noise_level entry: pass --noise-level")
-    model = model_from_state_dict(raw, level)
+    try:
+        model = model_from_state_dict(raw, level)
+    except CheckpointError as e:
+        raise CheckpointError(f"{p}: {e}") from None
     train_solver, source = _import_solver(p.stem, solver, solver_pattern)
     meta = {
         "source": "import",

@@ -32,6 +32,12 @@ from .threads import configure_threads
 from .vgg import VGGFeatures
 
 DEFAULT_DIVERGENCE_BOUND = 10.0
+# Hard caps, so that no flag makes an evaluation that cannot finish or fit in memory: at most
+# MAX_STEPS solver steps per point (horizon / dt; the paper's longest is 1000 / 0.1 = 10^4), grids
+# of at most MAX_SIZE^2 cells, at most MAX_RUNS runs.
+MAX_STEPS = 1_000_000
+MAX_SIZE = 1024
+MAX_RUNS = 1000
 
 
 @dataclass
@@ -76,17 +82,23 @@ def check_config(cfg: EvalConfig) -> None:
         raise ValueError(f"divergence_bound must be a positive finite number, got {cfg.divergence_bound}")
     if cfg.noise_level is not None:
         check_noise_level(cfg.noise_level)
-    if any(not (d > 0 and math.isfinite(d)) for d in cfg.dts):
-        raise ValueError(f"every dt must be positive, got {cfg.dts}")
-    if not 0 < cfg.window <= cfg.horizon:
-        raise ValueError(f"need 0 < window <= horizon, got window {cfg.window}, horizon {cfg.horizon}")
+    if not cfg.dts or any(not (d > 0 and math.isfinite(d)) for d in cfg.dts):
+        raise ValueError(f"every dt must be positive and finite, got {cfg.dts}")
+    if not (math.isfinite(cfg.horizon) and 0 < cfg.window <= cfg.horizon):
+        raise ValueError(f"need 0 < window <= horizon, both finite, got window {cfg.window}, horizon {cfg.horizon}")
+    if (steps := cfg.horizon / min(cfg.dts)) > MAX_STEPS:
+        raise ValueError(f"horizon / dt = {steps:g} steps; at most {MAX_STEPS} per point")
+    if not (math.isfinite(cfg.loss_every) and cfg.loss_every > 0):
+        raise ValueError(f"loss_every must be positive and finite, got {cfg.loss_every}")
+    if not 0 <= cfg.seed <= 2**32 - cfg.runs:
+        raise ValueError(f"seed must be in [0, 2^32 - runs], got {cfg.seed}")
     if cfg.field_impl not in FIELD_IMPLS:
         raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
     if cfg.batch_cells < 1:
         raise ValueError(f"batch_cells must be at least 1, got {cfg.batch_cells}")
     resolve_device(cfg.device)
-    if cfg.runs < 1 or cfg.size < 16:
-        raise ValueError(f"need runs >= 1 and size >= 16, got {cfg.runs}, {cfg.size}")
+    if not (1 <= cfg.runs <= MAX_RUNS and 16 <= cfg.size <= MAX_SIZE):
+        raise ValueError(f"need 1 <= runs <= {MAX_RUNS} and 16 <= size <= {MAX_SIZE}, got {cfg.runs}, {cfg.size}")
 
 
 @torch.no_grad()
@@ -329,6 +341,8 @@ def read_results(path: str | Path) -> list[dict]:
         rows = json.loads(p.read_text())
     except FileNotFoundError:
         raise FileNotFoundError(f"no evaluation results at {p}; run nca-eval first") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, IsADirectoryError) as e:
+        raise ValueError(f"{p} is not an nca-eval results file: {e}") from None
     if not isinstance(rows, list) or (rows and not set(RESULT_COLUMNS) <= set(rows[0])):
         raise ValueError(f"{p} is not an nca-eval results file")
     return rows

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,9 @@ import torch
 from PIL import Image, UnidentifiedImageError
 
 MIN_SIDE = 16  # below this the deepest VGG layer (1/16 resolution) has no pixels left
+# The largest image read: 4096 x 4096 pixels (64 MB as RGB), checked from the file's header before
+# anything is decoded, so a small file claiming a huge size is refused at no cost.
+MAX_PIXELS = 4096 * 4096
 
 
 class ImageError(ValueError):
@@ -20,10 +24,19 @@ def load_target(path: str | Path, max_size: int = 128) -> torch.Tensor:
     p = Path(path)
     if not p.is_file():
         raise ImageError(f"target image {p} does not exist or is not a file")
+    too_big = f"more than {MAX_PIXELS} pixels (4096 x 4096); resize it first"
     try:
-        with Image.open(p) as im:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # our own cap, below, is lower
+            im = Image.open(p)  # reads the header only
+        with im:
+            w, h = im.size
+            if w * h > MAX_PIXELS:
+                raise ImageError(f"target image {p} is {w}x{h}, {too_big}")
             im.load()
             img = im.convert("RGB")
+    except Image.DecompressionBombError:  # Pillow's own check in open(), at a far larger size
+        raise ImageError(f"target image {p} claims {too_big}") from None
     except (UnidentifiedImageError, OSError, SyntaxError) as e:
         raise ImageError(f"target image {p} could not be read as an image: {e}") from None
     if min(img.size) < MIN_SIDE:

@@ -45,11 +45,30 @@ def manifest_entry(manifest: Path, model_json: Path) -> dict:
     }
 
 
+def read_manifest(manifest: Path) -> dict:
+    """The manifest's document (an empty one where the file does not exist yet); ValueError, naming
+    the file, for anything that is not a manifest, so it is never replaced by a partial one."""
+    if not manifest.exists():
+        return {"version": MANIFEST_VERSION, "models": []}
+    if not manifest.is_file():
+        raise ValueError(f"manifest {manifest} is not a file")
+    try:
+        doc = json.loads(manifest.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"manifest {manifest} is not valid JSON: {e}") from None
+    if not isinstance(doc, dict) or doc.get("version") != MANIFEST_VERSION:
+        raise ValueError(f"manifest {manifest} is not a version {MANIFEST_VERSION} manifest (an object with \"version\": {MANIFEST_VERSION})")
+    models = doc.get("models")
+    if not isinstance(models, list) or not all(isinstance(m, dict) and isinstance(m.get("id"), str) for m in models):
+        raise ValueError(f"manifest {manifest} has no \"models\" list of entries with an \"id\"")
+    return doc
+
+
 def update_manifest(manifest: Path, model_json: Path) -> dict:
     """Add (or replace, by id) the entry for one exported model folder. The file is replaced
     atomically, so a page never reads half of it (writers serialise with a lock: train-models.sh)."""
+    current = read_manifest(manifest)
     entry = manifest_entry(manifest, model_json)
-    current = json.loads(manifest.read_text()) if manifest.exists() else {"version": MANIFEST_VERSION, "models": []}
     current["models"] = sorted([m for m in current["models"] if m["id"] != entry["id"]] + [entry], key=lambda m: m["id"])
     manifest.parent.mkdir(parents=True, exist_ok=True)
     tmp = manifest.with_name(f".{manifest.name}.{os.getpid()}.tmp")

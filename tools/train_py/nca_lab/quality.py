@@ -47,7 +47,7 @@ from tqdm import tqdm
 
 from .checkpoint_import import load_any_model
 from .device import resolve_device
-from .evaluate import DEFAULT_DIVERGENCE_BOUND, EvalConfig, PointResult, model_label, resolve_target, run_points
+from .evaluate import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig, PointResult, model_label, resolve_target, run_points
 from .images import load_target
 from .loss import TextureLoss
 from .model import NoiseNCA, to_rgb
@@ -102,14 +102,16 @@ def _check(cfg: QualityConfig) -> None:
         raise ValueError(f"horizon, dt and loss_every must be positive, got {cfg.horizon}, {cfg.dt}, {cfg.loss_every}")
     if not 0 < window_of(cfg) <= cfg.horizon:
         raise ValueError(f"need 0 < window <= horizon, got window {cfg.window}, horizon {cfg.horizon}")
-    if cfg.runs < 1:
-        raise ValueError(f"runs must be at least 1, got {cfg.runs}")
-    if cfg.size is not None and cfg.size < 16:
-        raise ValueError(f"size must be at least 16, got {cfg.size}")
+    if cfg.horizon / cfg.dt > MAX_STEPS:
+        raise ValueError(f"horizon / dt = {cfg.horizon / cfg.dt:g} steps; at most {MAX_STEPS}")
+    if not 1 <= cfg.runs <= MAX_RUNS:
+        raise ValueError(f"runs must be in [1, {MAX_RUNS}], got {cfg.runs}")
+    if cfg.size is not None and not 16 <= cfg.size <= MAX_SIZE:
+        raise ValueError(f"size must be in [16, {MAX_SIZE}], got {cfg.size}")
     if not 0 < cfg.threshold <= 1:
         raise ValueError(f"threshold must be in (0, 1], got {cfg.threshold}")
-    if not cfg.divergence_bound > 0:
-        raise ValueError(f"divergence_bound must be positive, got {cfg.divergence_bound}")
+    if not (math.isfinite(cfg.divergence_bound) and cfg.divergence_bound > 0):
+        raise ValueError(f"divergence_bound must be a positive finite number, got {cfg.divergence_bound}")
     if cfg.field_impl not in FIELD_IMPLS:
         raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
     if cfg.batch_cells < 1:

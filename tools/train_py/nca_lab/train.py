@@ -36,7 +36,7 @@ from tqdm import tqdm
 
 from .device import configure_tf32, resolve_device
 from .images import load_target
-from .loss import TextureLoss, overflow_loss
+from .loss import LOSS_KINDS, TextureLoss, overflow_loss
 from .model import NCAConfig, NoiseNCA, to_rgb
 from .safe_load import load_checkpoint
 from .solvers import get_tableau
@@ -105,20 +105,53 @@ class TrainResult:
     out_dir: Path = Path(".")
 
 
+# Hard caps on the settings, so that no flag makes a run that cannot finish or fit in memory:
+# integer settings in [lo, hi]; a rollout of at most MAX_ROLLOUT_STEPS solver steps (the
+# protocol's is 32); a pool of at most MAX_POOL_CELLS cells (pool_size x seed_size^2; the
+# paper's 256 x 128^2 is 2^22, about 200 MB at 12 channels).
+INT_RANGES = {
+    "iterations": (1, 10_000_000),
+    "image_size": (16, 4096),  # the target's longer side after resizing; VGG needs 16
+    "seed_size": (16, 1024),
+    "pool_size": (1, 65_536),
+    "batch_size": (1, 4096),
+    "reseed_every": (1, 10_000_000),
+    "checkpoint_every": (1, 10_000_000),
+    "loss_samples": (1, 1 << 20),
+    "seed": (0, 2**32 - 1),
+}
+MAX_ROLLOUT_STEPS = 1024
+MAX_POOL_CELLS = 1 << 26
+FLOAT_RANGES = {"dt": (0.0, 100.0), "lr": (0.0, 10.0), "lr_gamma": (0.0, 10.0)}  # (lo, hi]
+
+
 def _check(cfg: TrainConfig) -> None:
     get_tableau(cfg.solver)
-    if not cfg.dt > 0:
-        raise ValueError(f"dt must be positive, got {cfg.dt}")
-    if not 0 < cfg.rollout_min < cfg.rollout_max:
-        raise ValueError(f"need 0 < rollout_min < rollout_max, got {cfg.rollout_min}, {cfg.rollout_max}")
+    for name, (lo, hi) in INT_RANGES.items():
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
+    for name, (lo, hi) in FLOAT_RANGES.items():
+        v = getattr(cfg, name)
+        if not (math.isfinite(v) and lo < v <= hi):
+            raise ValueError(f"{name} must be a finite number in ({lo:g}, {hi:g}], got {v}")
+    if not (math.isfinite(cfg.overflow_weight) and cfg.overflow_weight >= 0):
+        raise ValueError(f"overflow_weight must be a finite number >= 0, got {cfg.overflow_weight}")
+    if not (math.isfinite(cfg.rollout_max) and 0 < cfg.rollout_min < cfg.rollout_max):
+        raise ValueError(f"need 0 < rollout_min < rollout_max, both finite, got {cfg.rollout_min}, {cfg.rollout_max}")
+    if round(cfg.rollout_max / cfg.dt) > MAX_ROLLOUT_STEPS:
+        raise ValueError(f"rollout_max / dt = {cfg.rollout_max / cfg.dt:g} steps; at most {MAX_ROLLOUT_STEPS} solver steps per rollout")
+    if cfg.pool_size * cfg.seed_size**2 > MAX_POOL_CELLS:
+        raise ValueError(f"pool_size x seed_size^2 = {cfg.pool_size * cfg.seed_size**2} cells; at most {MAX_POOL_CELLS} (memory)")
+    if any(isinstance(m, bool) or not isinstance(m, int) or m < 0 for m in cfg.lr_milestones):
+        raise ValueError(f"lr_milestones must be iteration numbers >= 0, got {list(cfg.lr_milestones)}")
     if cfg.batch_size > cfg.pool_size:
         raise ValueError(f"batch_size {cfg.batch_size} exceeds pool_size {cfg.pool_size}")
     if cfg.field_impl not in FIELD_IMPLS:
         raise ValueError(f"unknown field implementation {cfg.field_impl!r}; choose one of {', '.join(FIELD_IMPLS)}")
+    if cfg.loss not in LOSS_KINDS:
+        raise ValueError(f"unknown loss {cfg.loss!r}; choose one of {', '.join(LOSS_KINDS)}")
     resolve_device(cfg.device)
-    for name in ("iterations", "seed_size", "pool_size", "batch_size", "reseed_every", "checkpoint_every"):
-        if getattr(cfg, name) < 1:
-            raise ValueError(f"{name} must be at least 1, got {getattr(cfg, name)}")
     NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level)  # inside the model limits, which the browser loader enforces
 
 
@@ -281,8 +314,8 @@ class _Run:
     def __init__(self, cfg: TrainConfig, resume: bool, device: torch.device, vgg: VGGFeatures | None):
         self.cfg = cfg
         self.out_dir = Path(cfg.out_dir)
+        self.target = load_target(cfg.image, cfg.image_size)  # a bad image is refused before anything is written
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.target = load_target(cfg.image, cfg.image_size)
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)
         random.seed(cfg.seed)
@@ -315,8 +348,9 @@ class _Run:
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
         state = load_checkpoint(ckpt, device)  # weights only: a checkpoint's code never runs
         saved = read_training_checkpoint(state, ckpt)
-        if asdict(saved) | RESUME_FREE != asdict(cfg) | RESUME_FREE:
-            changed = sorted(k for k, v in asdict(saved).items() if k not in RESUME_FREE and asdict(cfg)[k] != v)
+        free = RESUME_FREE | {"out_dir": ""}  # a run folder may be moved or copied, and resumed there
+        if asdict(saved) | free != asdict(cfg) | free:
+            changed = sorted(k for k, v in asdict(saved).items() if k not in free and asdict(cfg)[k] != v)
             raise ValueError(
                 f"--resume: {ckpt} was written with a different configuration ({', '.join(changed)}); only --iterations and the device settings may change"
             )

@@ -5,12 +5,38 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import inspect
+import os
 import re
 import sys
 import typing
+from pathlib import Path
 from typing import Callable
 
 _FIELD_COMMENT = re.compile(r"^\s+(\w+):[^#]*#\s*(.+)$")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line (`error: ...`, exit 2), like every other error of a command."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        print(f"error: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
+def check_output_dir(path: str | Path, flag: str) -> Path:
+    """Refuse an output folder that cannot be one before any work starts: a file, a folder under
+    a file, or one in a place we may not write. Nothing is created here."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{flag} {p} is a file, not a folder")
+    existing = p
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ValueError(f"{flag} {p} cannot be made: {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {p} cannot be written: {existing} is not writable")
+    return p
 
 
 def field_help(cls: type) -> dict[str, str]:
@@ -62,9 +88,16 @@ def run_cli(main: Callable[[], None]) -> None:
     """Run a command; expected failures (bad input) print one line and exit 2, not a traceback."""
     try:
         main()
-    except (ValueError, FileNotFoundError, FloatingPointError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (ValueError, OSError, FloatingPointError) as e:  # OSError: files missing, unwritable, a full disk
+        print(f"error: {_one_line(e)}", file=sys.stderr)
+        sys.exit(2)
+    except MemoryError:
+        print("error: out of memory; lower the sizes (--size, --runs, --pool-size, --batch-size)", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
         print("interrupted; rerun with --resume to continue from the last checkpoint", file=sys.stderr)
         sys.exit(130)
+
+
+def _one_line(e: Exception) -> str:
+    return " ".join(str(e).split()) or type(e).__name__

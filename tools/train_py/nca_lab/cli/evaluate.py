@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 from ..evaluate import EvalConfig, evaluate
-from .common import add_dataclass_flags, config_from_args, run_cli
+from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nca-eval", description=__doc__)
+    p = Parser(prog="nca-eval", description=__doc__)
     p.add_argument("models", nargs="+", help="model folders, model.json files, nca-train checkpoints or Noise-NCA .pt files")
     add_dataclass_flags(p, EvalConfig, skip=("models",))
     return p
@@ -16,6 +16,7 @@ def parser() -> argparse.ArgumentParser:
 
 def _main() -> None:
     args = parser().parse_args()
+    check_output_dir(args.out, "--out")
     rows = evaluate(config_from_args(EvalConfig, args, models=args.models))
     diverged = sum(r["diverged"] for r in rows)
     print(f"{len(rows)} runs, {diverged} diverged; results in {args.out}/results.csv and results.json")

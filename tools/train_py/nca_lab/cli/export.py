@@ -9,14 +9,14 @@ from pathlib import Path
 
 from ..checkpoint_import import load_any_model
 from ..images import load_target
-from ..manifest import update_manifest
+from ..manifest import read_manifest, update_manifest
 from ..model import LAPLACIAN_SPLITS
 from ..model_format import export_model_folder, with_laplacian_split
-from .common import run_cli
+from .common import Parser, check_output_dir, run_cli
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nca-export", description=__doc__)
+    p = Parser(prog="nca-export", description=__doc__)
     p.add_argument("model", help="checkpoint.pt of nca-train, a Noise-NCA .pt/.pth, or a model folder")
     p.add_argument("--out", required=True, help="output folder, e.g. public/models/bubbly_0101-rk4")
     p.add_argument("--noise-level", type=float, default=None, help="seed noise level; overrides a Noise-NCA file's own, required where it has none")
@@ -38,6 +38,9 @@ def parser() -> argparse.ArgumentParser:
 
 def _main() -> None:
     args = parser().parse_args()
+    check_output_dir(args.out, "--out")
+    if args.manifest:
+        read_manifest(Path(args.manifest))  # a bad manifest is found before the model is written
     model, meta = load_any_model(args.model, args.noise_level, solver=args.solver, solver_pattern=args.solver_pattern)
     if args.laplacian_split:
         model = with_laplacian_split(model, args.laplacian_split)

@@ -8,11 +8,11 @@ from __future__ import annotations
 import argparse
 
 from ..quality import QualityConfig, run_quality
-from .common import add_dataclass_flags, config_from_args, run_cli
+from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nca-quality", description=__doc__)
+    p = Parser(prog="nca-quality", description=__doc__)
     p.add_argument("models", nargs="*", help="model folders, model.json files or checkpoints (or --manifest)")
     add_dataclass_flags(p, QualityConfig, skip=("models",))
     return p
@@ -20,6 +20,7 @@ def parser() -> argparse.ArgumentParser:
 
 def _main() -> None:
     args = parser().parse_args()
+    check_output_dir(args.out, "--out")
     rows = run_quality(config_from_args(QualityConfig, args, models=args.models))
     failed = [r["model"] for r in rows if r["verdict"] != "pass"]
     summary = f"{len(rows)} models, {len(rows) - len(failed)} pass" + (f", {len(failed)} fail: {', '.join(failed)}" if failed else "")

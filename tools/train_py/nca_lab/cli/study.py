@@ -12,11 +12,11 @@ from pathlib import Path
 
 from ..device import DEVICES
 from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
-from .common import run_cli
+from .common import Parser, check_output_dir, run_cli
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nca-study", description=__doc__)
+    p = Parser(prog="nca-study", description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="quick", help="scale of the study (default: quick); with --models, its evaluation settings")
     p.add_argument("--textures-dir", default="../shared/textures", help="folder of the texture images")
     p.add_argument("--out", default=None, help="output folder (default: runs/study-PRESET)")
@@ -39,7 +39,7 @@ def _main() -> None:
     args = parser().parse_args()
     if args.workers < 1 or args.train_group < 0 or args.eval_chunk < 0:
         raise ValueError("--workers must be at least 1, --train-group and --eval-chunk at least 0")
-    out = Path(args.out or f"runs/study-{args.preset}")
+    out = check_output_dir(args.out or f"runs/study-{args.preset}", "--out")
     ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device)
     if args.from_eval:
         tables_from_results(args.from_eval, out)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 
 from ..train import TrainConfig, train
-from .common import add_dataclass_flags, config_from_args, run_cli
+from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nca-train", description=__doc__)
+    p = Parser(prog="nca-train", description=__doc__)
     p.add_argument("image", help="target texture image (any RGB image Pillow reads)")
     add_dataclass_flags(p, TrainConfig, skip=("image",))
     p.add_argument("--resume", action="store_true", help="continue from out_dir/checkpoint.pt exactly where it stopped")
@@ -19,6 +19,7 @@ def parser() -> argparse.ArgumentParser:
 def _main() -> None:
     args = parser().parse_args()
     cfg = config_from_args(TrainConfig, args, image=args.image)
+    check_output_dir(cfg.out_dir, "--out-dir")
     result = train(cfg, resume=args.resume)
     n = len(result.losses)
     print(f"trained {n} iterations in {result.seconds:.1f} s ({result.seconds / max(n, 1):.3f} s/it); final loss {result.losses[-1]:.4f}")
