@@ -72,6 +72,6 @@ def update_manifest(manifest: Path, model_json: Path) -> dict:
     current["models"] = sorted([m for m in current["models"] if m["id"] != entry["id"]] + [entry], key=lambda m: m["id"])
     manifest.parent.mkdir(parents=True, exist_ok=True)
     tmp = manifest.with_name(f".{manifest.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(current, indent=2) + "\n")
+    tmp.write_text(json.dumps(current, indent=2, allow_nan=False) + "\n")  # never a bare NaN: the demo's JSON.parse refuses it
     os.replace(tmp, manifest)
     return entry

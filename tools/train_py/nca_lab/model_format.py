@@ -1,10 +1,18 @@
-"""The browser model format, version 1 (docs/model-format.md): write and read model folders."""
+"""The browser model format, version 1 (docs/model-format.md): write and read model folders.
+
+One contract for both sides: the reader here enforces what the TypeScript loader (src/model.ts)
+enforces, with the same limits (model.py's MODEL_LIMITS for the model, FILE_LIMITS here for the
+file; tests/test_constants.py compares both with src/model.ts), and the exporter runs every
+document it is about to write through that reader first, so no exporter writes a file the
+loader refuses. NaN and infinity are never written (they are not JSON).
+"""
 
 from __future__ import annotations
 
 import base64
 import json
 import math
+import os
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -13,12 +21,18 @@ import numpy as np
 import torch
 
 from .images import save_rgb
-from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA
+from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, check_finite_weights
 
 FORMAT_NAME = "noise-nca"
 FORMAT_VERSION = 1
 ENCODING = "base64-float32-le"
 THUMBNAIL_SIZE = 64
+# The TypeScript loader's caps on the file (src/model.ts MODEL_LIMITS and json-read.ts asString).
+FILE_LIMITS = {
+    "max_json_chars": 16 * 1024 * 1024,  # model.json text; the largest legal model is about 1.5 MB
+    "max_name_chars": 256,  # the display name
+    "max_string_chars": 1024,  # any other string the loader reads (file paths, training fields)
+}
 
 
 class ModelFormatError(ValueError):
@@ -54,6 +68,17 @@ def with_laplacian_split(model: NoiseNCA, split: str) -> NoiseNCA:
     return out
 
 
+def _json_safe(value: object) -> object:
+    """Metadata as JSON can hold it: tuples as lists, non-finite numbers as null (never bare NaN)."""
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def model_document(model: NoiseNCA, name: str, training: dict, files: dict | None = None) -> dict:
     cfg = model.config
     c, h = cfg.channels, cfg.hidden
@@ -73,8 +98,22 @@ def model_document(model: NoiseNCA, name: str, training: dict, files: dict | Non
             "w2": {"shape": [c, h], "data": encode_f32(model.w2.weight.reshape(c, h))},
         },
         "files": files or {},
-        "training": {**training, "created": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")},
+        # The loader requires training.source: metadata without one says so.
+        "training": _json_safe({"source": "unknown", **training, "created": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")}),
     }
+
+
+def model_text(doc: dict) -> str:
+    """model.json's text, checked against the loader's contract: ModelFormatError, before anything
+    is written, for a document the TypeScript loader would refuse."""
+    try:
+        text = json.dumps(doc, indent=1, allow_nan=False)
+    except ValueError as e:  # a NaN or infinity that _json_safe could not turn into null (the model itself)
+        raise ModelFormatError(f"the model holds a non-finite number, which JSON cannot carry: {e}") from None
+    if len(text) > FILE_LIMITS["max_json_chars"]:
+        raise ModelFormatError(f"model.json would be {len(text)} characters; the loader reads at most {FILE_LIMITS['max_json_chars']}")
+    load_model_document(json.loads(text))
+    return text
 
 
 def export_model_folder(model: NoiseNCA, folder: str | Path, training: dict, target_rgb: torch.Tensor | None = None, name: str | None = None) -> Path:
@@ -82,15 +121,27 @@ def export_model_folder(model: NoiseNCA, folder: str | Path, training: dict, tar
     from .onnx_field import write_field_onnx
 
     folder = Path(folder)
+    files = {"onnx": "field.onnx", **({"thumbnail": "target.png"} if target_rgb is not None else {})}
+    name = name or (folder.parent.name if folder.name == "export" else folder.name)
+    try:
+        cfg = model.config
+        NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level, cfg.laplacian_split)  # the model limits, checked again
+        want = {"w1.weight": (cfg.hidden, 4 * cfg.channels, 1, 1), "w1.bias": (cfg.hidden,), "w2.weight": (cfg.channels, cfg.hidden, 1, 1)}
+        got = {k: tuple(v.shape) for k, v in model.state_dict().items()}
+        if got != want:
+            raise ValueError(f"weights of shapes {got} do not fit channels {cfg.channels}, hidden {cfg.hidden}")
+        check_finite_weights(model, "the model")
+        text = model_text(model_document(model, name, training, files))  # checked before anything is written
+    except ValueError as e:
+        raise ModelFormatError(f"refusing to write {folder / 'model.json'}, which the model loader would refuse: {e}") from None
     folder.mkdir(parents=True, exist_ok=True)
-    files = {"onnx": "field.onnx"}
     write_field_onnx(model, folder / "field.onnx")
     if target_rgb is not None:
         thumb = torch.nn.functional.interpolate(target_rgb, size=_thumb_size(target_rgb), mode="area")
         save_rgb(thumb[0], folder / "target.png")
-        files["thumbnail"] = "target.png"
-    doc = model_document(model, name or (folder.parent.name if folder.name == "export" else folder.name), training, files)
-    (folder / "model.json").write_text(json.dumps(doc, indent=1))
+    tmp = folder / f".model.json.{os.getpid()}.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, folder / "model.json")  # last, whole: a folder with model.json is complete
     return folder / "model.json"
 
 
@@ -98,6 +149,10 @@ def _thumb_size(rgb: torch.Tensor) -> tuple[int, int]:
     h, w = rgb.shape[-2:]
     s = min(1.0, THUMBNAIL_SIZE / max(h, w))
     return max(1, round(h * s)), max(1, round(w * s))
+
+
+def _no_constant(name: str) -> float:
+    raise json.JSONDecodeError(f"{name} is not JSON", name, 0)
 
 
 def _require(doc: dict, key: str, kind: type | tuple[type, ...], where: str = "") -> object:
@@ -117,6 +172,9 @@ def load_model_document(doc: dict) -> tuple[NoiseNCA, dict]:
         raise ModelFormatError(f"format must be {FORMAT_NAME!r}, got {doc.get('format')!r}")
     if doc.get("version") != FORMAT_VERSION:
         raise ModelFormatError(f"version {doc.get('version')!r} is not supported (this reader knows {FORMAT_VERSION})")
+    name = _require(doc, "name", str)
+    if len(name) > FILE_LIMITS["max_name_chars"]:
+        raise ModelFormatError(f"name is {len(name)} characters; at most {FILE_LIMITS['max_name_chars']}")
     c = _require(doc, "channels", int)
     h = _require(doc, "hidden", int)
     if not 3 <= c <= 64:
@@ -141,6 +199,9 @@ def load_model_document(doc: dict) -> tuple[NoiseNCA, dict]:
         if entry.get("shape") != shape:
             raise ModelFormatError(f"weights.{key}.shape must be {shape}, got {entry.get('shape')!r}")
         arrays[key] = torch.from_numpy(decode_f32(str(_require(entry, "data", str, f"weights.{key}.")), shape, key).copy())
+    _check_files(doc.get("files"))
+    if doc.get("training") is not None:
+        _check_training(doc["training"])
     model = NoiseNCA(NCAConfig(c, h, noise, split))
     with torch.no_grad():
         model.w1.weight.copy_(arrays["w1"].view(h, 4 * c, 1, 1))
@@ -149,15 +210,61 @@ def load_model_document(doc: dict) -> tuple[NoiseNCA, dict]:
     return model, doc.get("training") or {}
 
 
+def _string(value: object, where: str, limit: int = FILE_LIMITS["max_string_chars"]) -> str:
+    if not isinstance(value, str):
+        raise ModelFormatError(f"{where} has the wrong type {type(value).__name__}")
+    if len(value) > limit:
+        raise ModelFormatError(f"{where} is {len(value)} characters; at most {limit}")
+    return value
+
+
+def _check_files(files: object) -> None:
+    """files.onnx / files.thumbnail: relative paths inside the model folder, as the loader wants."""
+    if files is None:
+        return
+    if not isinstance(files, dict):
+        raise ModelFormatError(f"files has the wrong type {type(files).__name__}")
+    for key in ("onnx", "thumbnail"):
+        if files.get(key) is None:
+            continue
+        path = _string(files[key], f"files.{key}")
+        parts = path.split("/")
+        if not path or path.startswith("/") or ":" in path or "\\" in path or any(not ch.isprintable() or ch.isspace() for ch in path) or ".." in parts:
+            raise ModelFormatError(f"files.{key} must be a plain relative path inside the model folder, got {path!r}")
+
+
+def _check_training(t: object) -> None:
+    """The training metadata as the loader reads it: source a string; texture, solver strings or
+    null; dt a finite number; iterations, final_loss finite numbers or null."""
+    if not isinstance(t, dict):
+        raise ModelFormatError(f"training has the wrong type {type(t).__name__}")
+    _string(t.get("source"), "training.source")
+    for key in ("texture", "solver"):
+        if t.get(key) is not None:
+            _string(t[key], f"training.{key}")
+    for key in ("dt", "iterations", "final_loss"):
+        if key not in t or (t[key] is None and key != "dt"):
+            continue
+        v = t[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ModelFormatError(f"training.{key} must be a finite number{'' if key == 'dt' else ' or null'}, got {v!r}")
+
+
 def load_model_file(path: str | Path) -> tuple[NoiseNCA, dict]:
     p = Path(path)
     if p.is_dir():
         p = p / "model.json"
+    cap = FILE_LIMITS["max_json_chars"]
     try:
-        doc = json.loads(p.read_text())
+        if p.stat().st_size > 4 * cap:  # before reading: at most 4 bytes per character
+            raise ModelFormatError(f"model file {p} is {p.stat().st_size} bytes; the loader reads at most {cap} characters")
+        text = p.read_text(encoding="utf-8")
+        if len(text) > cap:
+            raise ModelFormatError(f"model file {p} is {len(text)} characters; the loader reads at most {cap}")
+        doc = json.loads(text, parse_constant=_no_constant)
     except FileNotFoundError:
         raise ModelFormatError(f"model file {p} does not exist") from None
-    except json.JSONDecodeError as e:
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ModelFormatError(f"model file {p} is not valid JSON: {e}") from None
     try:
         return load_model_document(doc)
