@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -82,6 +83,11 @@ def check_config(cfg: EvalConfig) -> None:
         raise ValueError(f"divergence_bound must be a positive finite number, got {cfg.divergence_bound}")
     if cfg.noise_level is not None:
         check_noise_level(cfg.noise_level)
+    labels: dict[str, str] = {}
+    for path in cfg.models:  # the label names the rows, the images and the cached partial
+        if (label := model_label(path)) in labels:
+            raise ValueError(f"{labels[label]} and {path} would both be reported as {label!r}; give each model its own folder name")
+        labels[label] = path
     if not cfg.dts or any(not (d > 0 and math.isfinite(d)) for d in cfg.dts):
         raise ValueError(f"every dt must be positive and finite, got {cfg.dts}")
     if not (math.isfinite(cfg.horizon) and 0 < cfg.window <= cfg.horizon):
@@ -202,7 +208,7 @@ class _Loaded:
     meta: dict
     target_path: Path
     partial: Path
-    digest: str  # weights_digest(model)
+    key: dict  # cache_key(...): what the cached results must match
 
 
 def _cache_settings(cfg: EvalConfig, device: torch.device) -> dict:
@@ -230,16 +236,41 @@ def weights_digest(model: NoiseNCA) -> str:
     return h.hexdigest()
 
 
-def _cached_rows(partial: Path, settings: dict, digest: str) -> list[dict] | None:
+def _file_digest(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None  # a missing target: loading it (when the model is evaluated) says so
+
+
+def cache_key(model: NoiseNCA, meta: dict, target_path: Path) -> dict:
+    """What a model's results depend on besides the settings: its weights, its target image's
+    content, its loss, and the training labels its rows carry (never its folder name)."""
+    return {
+        "weights": weights_digest(model),
+        "target": target_path.name,
+        "target_sha256": _file_digest(target_path),
+        "loss": meta.get("loss") or "ot",
+        "train_solver": meta.get("solver"),
+        "train_dt": meta.get("dt"),
+    }
+
+
+def _cached_rows(partial: Path, settings: dict, key: dict, expected_rows: int) -> list[dict] | None:
+    """The rows saved for the same model and settings, or None. A partial that cannot be read is
+    named in a warning, discarded and recomputed (it is replaced when the model is done)."""
     if not partial.exists():
         return None
     try:
         saved = json.loads(partial.read_text())
-        if saved["settings"] == settings and saved.get("weights") == digest:
-            return saved["rows"]
-    except (json.JSONDecodeError, KeyError, TypeError):
-        warnings.warn(f"{partial} is unreadable (an interrupted write?); discarding it and evaluating again")
-    return None
+        same = saved["settings"] == settings and saved.get("key") == key
+        rows = saved["rows"]
+        if same and not (isinstance(rows, list) and len(rows) == expected_rows and all(isinstance(r, dict) and set(RESULT_COLUMNS) <= set(r) for r in rows)):
+            raise ValueError(f"it holds {len(rows) if isinstance(rows, list) else 'no'} result rows, not {expected_rows}")
+    except (ValueError, KeyError, TypeError, AttributeError, OSError) as e:  # ValueError: bad JSON, bad UTF-8, bad rows
+        warnings.warn(f"{partial} is unreadable ({type(e).__name__}: {e}); discarding it and evaluating again")
+        return None
+    return rows if same else None
 
 
 def evaluate_models(cfg: EvalConfig) -> list[dict]:
@@ -261,12 +292,13 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
         partial = out / "partial" / f"{label}.json"
         model, meta = load_any_model(model_path, cfg.noise_level, solver=cfg.train_solver, solver_pattern=cfg.solver_pattern, device=device)
         check_finite_weights(model, model_path)  # load_any_model refuses them too; a result must never depend on that
-        digest = weights_digest(model)
-        cached = _cached_rows(partial, settings, digest)
+        target = resolve_target(meta, cfg, model_path)
+        key = cache_key(model, meta, target)
+        cached = _cached_rows(partial, settings, key, len(cfg.solvers) * len(cfg.dts) * cfg.runs)
         if cached is not None:
             done[model_path] = cached
         else:
-            todo.append(_Loaded(model_path, label, model.eval(), meta, resolve_target(meta, cfg, model_path), partial, digest))
+            todo.append(_Loaded(model_path, label, model.eval(), meta, target, partial, key))
     vgg = VGGFeatures().to(device) if todo else None
     points = [(s, d) for s in cfg.solvers for d in cfg.dts]
     for batch in _batches(todo, cfg):
@@ -279,7 +311,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
                 save_rgb(res.final_rgb, out / "images" / f"{it.label}__{solver}__dt{dt:g}.png")
                 model_rows += _point_rows(it, solver, dt, res, cfg)
         for it, model_rows in zip(batch, batch_rows):
-            _write_atomic(it.partial, json.dumps({"settings": settings, "weights": it.digest, "rows": model_rows}))
+            _write_atomic(it.partial, json.dumps({"settings": settings, "key": it.key, "rows": model_rows}))
             done[it.path] = model_rows
     return [row for p in cfg.models for row in done[p]]
 
@@ -292,9 +324,17 @@ def evaluate(cfg: EvalConfig) -> list[dict]:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)  # a reader never sees half a file
+    """A reader (or a rerun after a kill) sees the old file or the new one, never half of one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _point_rows(it: _Loaded, solver: str, dt: float, res: PointResult, cfg: EvalConfig) -> list[dict]:
