@@ -3,7 +3,8 @@ import { join } from 'node:path';
 import { parseArgs } from 'node:util';
 import { create, globals } from 'webgpu';
 import { acquireDevice, createEngine, type LoadedModel, type NcaEngine, parseModelText } from '../../src/index.js';
-import { checkGoldenSet, GOLDEN_FOLDERS, GOLDEN_TOLERANCE, type GoldenResult, loadGoldenSet } from './golden.js';
+import { GOLDEN_FOLDERS, loadGolden } from '../../tests/ts/helpers/fixtures.js';
+import { checkGoldenSet, GOLDEN_TOLERANCE, type GoldenResult } from './golden.js';
 import { BENCH_SOLVERS, type BenchSolver, EVALS_PER_STEP, fieldFlopsPerCell, fieldFlopsPerSecond, peakTflops } from './roofline.js';
 
 // The WGSL engine on a real GPU, through Dawn in Node (scripts/gpu/bench-wgsl.sh bundles this
@@ -187,10 +188,10 @@ async function main(): Promise<number> {
     if (opts.golden) {
       const results: GoldenResult[] = [];
       for (const folder of GOLDEN_FOLDERS) {
-        const set = loadGoldenSet(opts.fixtures, folder);
+        const set = loadGolden(folder, opts.fixtures);
         const engine = await createEngine({ model: set.model, onnx: set.onnx }, { backend: 'webgpu', device, width: set.width, height: set.height, seed: set.seed });
         try {
-          results.push(...(await checkGoldenSet(engine, set)));
+          results.push(...(await checkGoldenSet(engine, set, folder)));
         } finally {
           engine.destroy();
         }

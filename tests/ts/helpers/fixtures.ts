@@ -62,15 +62,17 @@ interface RawGolden {
 export const GOLDEN_FOLDERS = ['golden', 'golden-noise-nca'] as const;
 export type GoldenFolder = (typeof GOLDEN_FOLDERS)[number];
 
-const cached = new Map<GoldenFolder, Golden>();
+const cached = new Map<string, Golden>();
 
-export function loadGolden(folder: GoldenFolder = 'golden'): Golden {
-  const hit = cached.get(folder);
+/** A golden set; `fixtures` is the fixtures folder (the GPU benchmark passes the one it carries). */
+export function loadGolden(folder: GoldenFolder = 'golden', fixtures: string = FIXTURES): Golden {
+  const dir = join(fixtures, folder);
+  const hit = cached.get(dir);
   if (hit) return hit;
-  const raw = readJson(folder, 'golden.json') as RawGolden;
-  const model = parseModelText(readFileSync(join(FIXTURES, folder, raw.model), 'utf8'));
+  const raw = JSON.parse(readFileSync(join(dir, 'golden.json'), 'utf8')) as RawGolden;
+  const model = parseModelText(readFileSync(join(dir, raw.model), 'utf8'));
   const onnxName = model.files.onnx ?? 'field.onnx';
-  const onnx = new Uint8Array(readFileSync(join(FIXTURES, folder, onnxName)));
+  const onnx = new Uint8Array(readFileSync(join(dir, onnxName)));
   const plane = raw.height * raw.width;
   const n = model.channels * plane;
   const spacing = (v: RawCase['dx'], name: string): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, name));
@@ -94,7 +96,7 @@ export function loadGolden(folder: GoldenFolder = 'golden'): Golden {
       title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${spacingLabel(c.dx)} dy=${spacingLabel(c.dy)}`,
     })),
   };
-  cached.set(folder, golden);
+  cached.set(dir, golden);
   return golden;
 }
 
