@@ -494,6 +494,10 @@ def train_many(cfgs: list[TrainConfig], resume: bool | list[bool] = False) -> li
     bit for bit.
     """
     _check_batchable(cfgs)
+    if any(c.export for c in cfgs):
+        # Loaded now, not when the export runs hours later: a run exports with the code it started
+        # with, even if the package is edited meanwhile (a half-old, half-new import fails).
+        from . import model_format, onnx_field  # noqa: F401
     configure_threads()
     device = resolve_device(cfgs[0].device)
     configure_tf32(cfgs[0].tf32)
