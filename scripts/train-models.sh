@@ -5,7 +5,8 @@
 #
 #   MODELS       "texture:solver ..." (texture = file stem in ../shared/textures)
 #   TRAIN_DIR    where progress lives: TRAIN_DIR/<id>/checkpoint.pt (small enough to commit;
-#                pool.pt is not, so a resume on another machine starts from a fresh pool and says so)
+#                its pool (pool-<iteration>.pt) is not, so a resume on another machine starts from a
+#                fresh pool and says so)
 #   ID_SUFFIX    appended to "<texture>-<solver>" to form the model id (default: none)
 #   ITERATIONS   optimiser steps (default 1000); the protocol's MultiStepLR milestones
 #                (1000 and 2000 of 3000) are scaled to it

@@ -21,6 +21,6 @@ timeout -s INT -k 60 "$budget" python3 -m nca_lab study --preset "$preset" --dev
   --textures-dir .gpu-carry/textures --out "$study" --no-progress > "$out/study.log" 2>&1
 rc=$?
 echo "nca-study exit $rc after $((SECONDS - start)) s (124: stopped at the budget; call again to go on)" | tee -a "$out/study.log"
-tar czf "$out/study.tgz" --exclude=pool.pt --exclude='*.tmp' --exclude=images -C .gpu-carry "study-$preset"
+tar czf "$out/study.tgz" --exclude='pool*.pt' --exclude='*.tmp' --exclude=images -C .gpu-carry "study-$preset"
 [[ -d $study/eval/images ]] && tar czf "$out/images.tgz" -C .gpu-carry "study-$preset/eval/images"
 exit 0
