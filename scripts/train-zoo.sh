@@ -2,21 +2,28 @@
 # Train (or resume) the model zoo: every texture of TEXTURES with Euler, Heun and RK4 at dt 1,
 # 1000 iterations, SIZE px, the seed paper's noise level 0.15, exported into public/models as
 # <texture>-<solver>-<SIZE>px. Models are shared out over WORKERS processes of one thread each
-# (on 2 cores two single-threaded runs train more per hour than one run on two threads), the
-# costliest first (RK4 costs about 2.5 Euler iterations, Heun 1.65). Resumable: rerun after a stop.
+# (on 2 cores two single-threaded runs train more per hour than one run on two threads), texture
+# by texture, each job to the least-loaded worker (RK4 costs about 2.5 Euler iterations, Heun
+# 1.65), so a texture's three models finish at about the same time. Resumable: rerun after a stop.
 # Logs: training/zoo/logs/worker-N.log.
+#
+# Why 128 px: the 64 px pilot (banded_0037, bubbly_0101; docs/results/pilot) showed the paper's
+# Table II signature only in part: the RK4-trained banded model diverges under Euler at dt 1,
+# the RK4-trained bubbly model does not (its loss doubles instead). At 128 px all three bundled
+# RK4-trained models diverge under Euler at dt 1, as in the paper, so the zoo is trained at the
+# paper's size. The pilot's 64 px models stay in public/models (SIZE=64 resumes or redoes them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The pilot's two textures first, then the rest of the zoo: varied kinds from the paper's 20.
 TEXTURES=${TEXTURES:-"banded_0037 bubbly_0101 honeycombed_0061 dotted_0201 cracked_0085 fibrous_0145 interlaced_0081 flames"}
-SIZE=${SIZE:-64}
+SIZE=${SIZE:-128}
 WORKERS=${WORKERS:-2}
 scripts/setup-python.sh
 mkdir -p training/zoo/logs
-# Longest-processing-time-first assignment of "texture:solver" jobs to the least-loaded worker.
+# Each "texture:solver" job, in texture order, goes to the least-loaded worker.
 mapfile -t lists < <(
   for t in $TEXTURES; do printf '%s rk4 250\n%s heun 165\n%s euler 100\n' "$t" "$t" "$t"; done |
-    sort -s -k3,3nr | awk -v n="$WORKERS" '{ best = 0; for (w = 1; w < n; w++) if (load[w] < load[best]) best = w;
+    awk -v n="$WORKERS" '{ best = 0; for (w = 1; w < n; w++) if (load[w] < load[best]) best = w;
                            load[best] += $3; jobs[best] = jobs[best] " " $1 ":" $2 }
                          END { for (w = 0; w < n; w++) print jobs[w] }'
 )
