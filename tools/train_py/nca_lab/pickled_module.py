@@ -3,7 +3,7 @@
 Such a file pickles a whole module: an instance of the notebook's own ``__main__.NoiseNCA``
 class, holding two Conv2d submodules ``w1`` (4*C -> hidden, bias) and ``w2`` (hidden -> C, no
 bias) and a ``noise_level`` tensor. ``torch.load(weights_only=True)`` refuses it (it names
-classes), and ``weights_only=False`` would import and call whatever the pickle names. So we
+classes), and a full unpickle (weights_only off) would import and call whatever it names. So we
 unpickle data.pkl from the zip ourselves with an unpickler that resolves only a fixed table of
 globals: the module classes become inert stand-ins that just collect their attributes, tensors
 are rebuilt from the archive's raw bytes with public torch calls, and any other global is refused
