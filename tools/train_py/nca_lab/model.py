@@ -106,7 +106,6 @@ class NoiseNCA(nn.Module):
         nn.init.xavier_normal_(self.w1.weight, gain=0.2)
         nn.init.zeros_(self.w1.bias)
         nn.init.zeros_(self.w2.weight)  # start from the identity dynamics ds/dt = 0
-        self.use_fast_field = True  # False: plain autograd modules (the benchmark's baseline)
         self.register_buffer("_unit_stencils", self._grouped(self._stencils()), persistent=False)
 
     def _stencils(self, dx: float = 1.0, dy: float = 1.0) -> torch.Tensor:
@@ -141,7 +140,7 @@ class NoiseNCA(nn.Module):
 
     def field(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
         """ds/dt = W2 . relu(W1 . perc(s) + b1); the fast path for scalar spacings (see fast_field)."""
-        if torch.is_tensor(dx) or torch.is_tensor(dy) or not self.use_fast_field:
+        if torch.is_tensor(dx) or torch.is_tensor(dy):
             return self.field_reference(s, dx, dy)
         c, h = self.config.channels, self.config.hidden
         stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)

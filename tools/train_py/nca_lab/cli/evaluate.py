@@ -7,6 +7,7 @@ import argparse
 from ..evaluate import EvalConfig, evaluate
 from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
+
 def parser() -> argparse.ArgumentParser:
     p = Parser(prog="nca-eval", description=__doc__)
     p.add_argument("models", nargs="+", help="model folders, model.json files, nca-train checkpoints or Noise-NCA .pt files")
