@@ -35,7 +35,7 @@ test('the default page opens on a bundled model, fetches only its files and grow
   expect(errors).toEqual([]);
 });
 
-test('every bundled model was trained at 128 px (or 64 px for the zoo) for at least 1000 iterations and ships its files', async ({ page }) => {
+test('every bundled model was trained at 128 px (the zoo: the size its id names) for at least 1000 iterations and ships its files', async ({ page }) => {
   const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
   expect(manifest.models.length).toBeGreaterThan(0);
   for (const m of manifest.models) {
@@ -43,9 +43,10 @@ test('every bundled model was trained at 128 px (or 64 px for the zoo) for at le
       noise_level: number;
       training: { image_size: number; iterations: number; solver: string; final_loss: number };
     };
-    if (m.id.endsWith('-64px')) {
-      // The zoo (scripts/train-zoo.sh): <texture>-<solver>-64px, the seed paper's noise level.
-      expect(model.training.image_size, m.id).toBe(64);
+    const zooSize = /-(\d+)px$/.exec(m.id)?.[1];
+    if (zooSize !== undefined) {
+      // The zoo (scripts/train-zoo.sh): <texture>-<solver>-<size>px, the seed paper's noise level.
+      expect(model.training.image_size, m.id).toBe(Number(zooSize));
       expect(model.noise_level, m.id).toBe(0.15);
       expect(m.id, m.id).toContain(`-${m.solver}-`);
     } else {
