@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The study on the model zoo (scripts/train-zoo.sh): every exported zoo model of SIZE px whose
+# texture has all three training solvers (Euler, Heun, RK4) exported, tested with Euler, Heun
+# and RK4 at dt 1, 0.5 and 0.1, then Tables II-VI, the plots and the texture grid written to
+# OUT (docs/results/zoo). Incremental: nca-eval caches each model's results by its weights in
+# runs/eval-zoo, so a rerun after more textures finish evaluates only the new models.
+#
+# Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
+# instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
+# window (the last 300) are the paper's.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SIZE=${SIZE:-128}
+RUNS=${RUNS:-4}
+GRID=${GRID:-64}
+OUT=${OUT:-docs/results/zoo}
+EVAL_DIR=${EVAL_DIR:-runs/eval-zoo}
+scripts/setup-python.sh
+bin=tools/train_py/.venv/bin
+models=()
+for first in public/models/*-euler-"${SIZE}"px; do
+  [[ -f $first/model.json ]] || continue
+  texture=$(basename "$first" "-euler-${SIZE}px")
+  triple=("public/models/$texture-euler-${SIZE}px" "public/models/$texture-heun-${SIZE}px" "public/models/$texture-rk4-${SIZE}px")
+  complete=1
+  for m in "${triple[@]}"; do [[ -f $m/model.json ]] || complete=0; done
+  if ((complete)); then models+=("${triple[@]}"); else echo "study-zoo: $texture not complete yet, left out"; fi
+done
+if ((${#models[@]} == 0)); then
+  echo "study-zoo: no texture has all three ${SIZE} px models exported yet" >&2
+  exit 1
+fi
+echo "study-zoo: $((${#models[@]} / 3)) textures"
+"$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EVAL_DIR" \
+  --solvers euler heun rk4 --dts 1.0 0.5 0.1 --horizon 1000 --window 300 --runs "$RUNS" \
+  --size "$GRID" --seed 7 --no-progress
+"$bin/nca-study" --from-eval "$EVAL_DIR" --out "$OUT"
