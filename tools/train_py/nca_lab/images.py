@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import warnings
 from pathlib import Path
 
@@ -48,8 +49,15 @@ def load_target(path: str | Path, max_size: int = 128) -> torch.Tensor:
     return torch.from_numpy(arr).permute(2, 0, 1).unsqueeze(0).contiguous()
 
 
+def png_bytes(rgb: torch.Tensor) -> bytes:
+    """[3, H, W] (or [1, 3, H, W]) in [0, 1] as PNG bytes (the exporter checks their size before writing)."""
+    arr = rgb.detach().reshape(3, *rgb.shape[-2:]).clamp(0, 1).permute(1, 2, 0).cpu().numpy()
+    out = io.BytesIO()
+    Image.fromarray((arr * 255.0 + 0.5).astype(np.uint8)).save(out, format="PNG")
+    return out.getvalue()
+
+
 def save_rgb(rgb: torch.Tensor, path: str | Path) -> None:
     """Save [3, H, W] (or [1, 3, H, W]) in [0, 1] as a PNG."""
-    arr = rgb.detach().reshape(3, *rgb.shape[-2:]).clamp(0, 1).permute(1, 2, 0).cpu().numpy()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray((arr * 255.0 + 0.5).astype(np.uint8)).save(path)
+    Path(path).write_bytes(png_bytes(rgb))

@@ -9,6 +9,16 @@ from pathlib import Path
 MANIFEST_VERSION = 1
 
 
+def _file_ref(ref: str, where: str) -> str:
+    """A path the demo resolves (src/file-ref.ts): relative to the manifest, inside its folder."""
+    from .model_format import ModelFormatError, check_file_ref
+
+    try:
+        return check_file_ref(ref, where)
+    except ModelFormatError as e:
+        raise ValueError(f"{e}: the demo refuses it (put the manifest in a folder above the model folders)") from None
+
+
 def group_key(texture: str | None, image_size: int | None, noise_level: float | None, fallback: str) -> str:
     """The picker's card of a model: models of one texture, size and noise level differ only in
     their training solver (e.g. "bubbly_0101 · 64 px · noise 0.15")."""
@@ -29,9 +39,10 @@ def manifest_entry(manifest: Path, model_json: Path) -> dict:
     texture = training.get("texture")
     image_size = training.get("image_size")
     noise_level = doc.get("noise_level")
+    thumbnail = doc.get("files", {}).get("thumbnail")
     return {
         "id": folder.name,
-        "path": f"{rel}/model.json",
+        "path": _file_ref(f"{rel}/model.json", "path"),
         "name": doc.get("name", folder.name),
         "texture": texture,
         "group": group_key(texture, image_size, noise_level, folder.name),
@@ -41,7 +52,7 @@ def manifest_entry(manifest: Path, model_json: Path) -> dict:
         "dt": training.get("dt"),
         "iterations": training.get("iterations"),
         "final_loss": training.get("final_loss"),
-        "thumbnail": f"{rel}/{doc['files']['thumbnail']}" if "thumbnail" in doc.get("files", {}) else None,
+        "thumbnail": _file_ref(f"{rel}/{thumbnail}", "thumbnail") if thumbnail else None,
     }
 
 
@@ -67,11 +78,16 @@ def read_manifest(manifest: Path) -> dict:
 def update_manifest(manifest: Path, model_json: Path) -> dict:
     """Add (or replace, by id) the entry for one exported model folder. The file is replaced
     atomically, so a page never reads half of it (writers serialise with a lock: train-models.sh)."""
+    from .model_format import FILE_LIMITS  # torch-heavy: only when a manifest is written
+
     current = read_manifest(manifest)
     entry = manifest_entry(manifest, model_json)
     current["models"] = sorted([m for m in current["models"] if m["id"] != entry["id"]] + [entry], key=lambda m: m["id"])
     manifest.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(current, indent=2, allow_nan=False) + "\n"  # never a bare NaN: the demo's JSON.parse refuses it
+    if len(text.encode("utf-8")) > FILE_LIMITS["max_manifest_bytes"]:
+        raise ValueError(f"manifest {manifest} would be {len(text.encode('utf-8'))} bytes; the demo reads at most {FILE_LIMITS['max_manifest_bytes']}")
     tmp = manifest.with_name(f".{manifest.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(current, indent=2, allow_nan=False) + "\n")  # never a bare NaN: the demo's JSON.parse refuses it
+    tmp.write_text(text)
     os.replace(tmp, manifest)
     return entry

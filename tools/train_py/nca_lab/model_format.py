@@ -10,9 +10,11 @@ loader refuses. NaN and infinity are never written (they are not JSON).
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import math
 import os
+import re
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -20,19 +22,31 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .images import save_rgb
+from .images import png_bytes
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, check_finite_weights
+from .solvers import TABLEAUX
 
 FORMAT_NAME = "noise-nca"
 FORMAT_VERSION = 1
 ENCODING = "base64-float32-le"
 THUMBNAIL_SIZE = 64
-# The TypeScript loader's caps on the file (src/model.ts MODEL_LIMITS and json-read.ts asString).
+# The TypeScript loader's caps on the file (src/model.ts MODEL_LIMITS and json-read.ts asString;
+# tests/test_model_contract.py compares them). The byte caps are checked before a body is read.
 FILE_LIMITS = {
     "max_json_chars": 16 * 1024 * 1024,  # model.json text; the largest legal model is about 1.5 MB
+    "max_json_bytes": 16 * 1024 * 1024,  # model.json's UTF-8 bytes
+    "max_onnx_bytes": 16 * 1024 * 1024,  # field.onnx; the largest legal model's is about 1.6 MB
+    "max_thumbnail_bytes": 1024 * 1024,  # target.png, at most THUMBNAIL_SIZE px (a few KB)
+    "max_manifest_bytes": 4 * 1024 * 1024,  # manifest.json, about 450 bytes a model
     "max_name_chars": 256,  # the display name
     "max_string_chars": 1024,  # any other string the loader reads (file paths, training fields)
 }
+# files.onnx_sha256: the SHA-256 of field.onnx, lowercase hex (the loader checks it before the graph).
+ONNX_DIGEST = "onnx_sha256"
+_DIGEST_RE = re.compile(r"[0-9a-f]{64}")
+# A file reference (src/file-ref.ts): '/'-separated segments of URL-unreserved characters, no '.' or
+# '..' segment, so it names a file inside the model folder and nothing a URL parser could reinterpret.
+_SEGMENT_RE = re.compile(r"[A-Za-z0-9._~-]+")
 
 
 class ModelFormatError(ValueError):
@@ -112,16 +126,28 @@ def model_text(doc: dict) -> str:
         raise ModelFormatError(f"the model holds a non-finite number, which JSON cannot carry: {e}") from None
     if len(text) > FILE_LIMITS["max_json_chars"]:
         raise ModelFormatError(f"model.json would be {len(text)} characters; the loader reads at most {FILE_LIMITS['max_json_chars']}")
+    _check_bytes("model.json", len(text.encode("utf-8")), "max_json_bytes")
+    files = doc.get("files") or {}
+    if files.get("onnx") is not None and files.get(ONNX_DIGEST) is None:
+        raise ModelFormatError(f"files.{ONNX_DIGEST} is missing: the loader refuses a field.onnx without its digest")
     load_model_document(json.loads(text))
     return text
 
 
+def _check_bytes(what: str, size: int, limit: str) -> None:
+    if size > FILE_LIMITS[limit]:
+        raise ModelFormatError(f"{what} would be {size} bytes; the loader reads at most {FILE_LIMITS[limit]}")
+
+
+def onnx_digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
 def export_model_folder(model: NoiseNCA, folder: str | Path, training: dict, target_rgb: torch.Tensor | None = None, name: str | None = None) -> Path:
     """Write model.json, field.onnx and (given a target) target.png into folder."""
-    from .onnx_field import write_field_onnx
+    from .onnx_field import field_onnx_bytes
 
     folder = Path(folder)
-    files = {"onnx": "field.onnx", **({"thumbnail": "target.png"} if target_rgb is not None else {})}
     name = name or (folder.parent.name if folder.name == "export" else folder.name)
     try:
         cfg = model.config
@@ -131,14 +157,20 @@ def export_model_folder(model: NoiseNCA, folder: str | Path, training: dict, tar
         if got != want:
             raise ValueError(f"weights of shapes {got} do not fit channels {cfg.channels}, hidden {cfg.hidden}")
         check_finite_weights(model, "the model")
+        onnx = field_onnx_bytes(model)
+        _check_bytes("field.onnx", len(onnx), "max_onnx_bytes")
+        png = None
+        if target_rgb is not None:
+            png = png_bytes(torch.nn.functional.interpolate(target_rgb, size=_thumb_size(target_rgb), mode="area")[0])
+            _check_bytes("target.png", len(png), "max_thumbnail_bytes")
+        files = {"onnx": "field.onnx", ONNX_DIGEST: onnx_digest(onnx), **({"thumbnail": "target.png"} if png is not None else {})}
         text = model_text(model_document(model, name, training, files))  # checked before anything is written
     except ValueError as e:
         raise ModelFormatError(f"refusing to write {folder / 'model.json'}, which the model loader would refuse: {e}") from None
     folder.mkdir(parents=True, exist_ok=True)
-    write_field_onnx(model, folder / "field.onnx")
-    if target_rgb is not None:
-        thumb = torch.nn.functional.interpolate(target_rgb, size=_thumb_size(target_rgb), mode="area")
-        save_rgb(thumb[0], folder / "target.png")
+    (folder / "field.onnx").write_bytes(onnx)
+    if png is not None:
+        (folder / "target.png").write_bytes(png)
     tmp = folder / f".model.json.{os.getpid()}.tmp"
     tmp.write_text(text)
     os.replace(tmp, folder / "model.json")  # last, whole: a folder with model.json is complete
@@ -218,19 +250,32 @@ def _string(value: object, where: str, limit: int = FILE_LIMITS["max_string_char
     return value
 
 
+def check_file_ref(ref: str, where: str) -> str:
+    """A file reference as the loader accepts it (src/file-ref.ts): relative, inside its folder."""
+    _string(ref, where)
+    if not ref or any(not _SEGMENT_RE.fullmatch(seg) or seg in (".", "..") for seg in ref.split("/")):
+        raise ModelFormatError(
+            f"{where} must be a relative path of '/'-separated names of letters, digits and . _ ~ - (no '.' or '..' segment), got {ref!r}"
+        )
+    return ref
+
+
 def _check_files(files: object) -> None:
-    """files.onnx / files.thumbnail: relative paths inside the model folder, as the loader wants."""
+    """files.onnx / files.thumbnail: relative paths inside the model folder, as the loader wants;
+    files.onnx_sha256 the onnx file's digest."""
     if files is None:
         return
     if not isinstance(files, dict):
         raise ModelFormatError(f"files has the wrong type {type(files).__name__}")
     for key in ("onnx", "thumbnail"):
-        if files.get(key) is None:
-            continue
-        path = _string(files[key], f"files.{key}")
-        parts = path.split("/")
-        if not path or path.startswith("/") or ":" in path or "\\" in path or any(not ch.isprintable() or ch.isspace() for ch in path) or ".." in parts:
-            raise ModelFormatError(f"files.{key} must be a plain relative path inside the model folder, got {path!r}")
+        if files.get(key) is not None:
+            check_file_ref(files[key], f"files.{key}")
+    digest = files.get(ONNX_DIGEST)
+    if digest is not None:
+        if not isinstance(digest, str) or not _DIGEST_RE.fullmatch(digest):
+            raise ModelFormatError(f"files.{ONNX_DIGEST} must be 64 lowercase hex digits, got {digest!r}")
+        if files.get("onnx") is None:
+            raise ModelFormatError(f"files.{ONNX_DIGEST} is given without files.onnx")
 
 
 def _check_training(t: object) -> None:
@@ -242,6 +287,9 @@ def _check_training(t: object) -> None:
     for key in ("texture", "solver"):
         if t.get(key) is not None:
             _string(t[key], f"training.{key}")
+    # The demo runs a model with its training solver: a name it does not know is an error, not Euler.
+    if t.get("solver") is not None and t["solver"] not in TABLEAUX:
+        raise ModelFormatError(f"training.solver must be one of {list(TABLEAUX)}, got {t['solver']!r}")
     for key in ("dt", "iterations", "final_loss"):
         if key not in t or (t[key] is None and key != "dt"):
             continue
@@ -256,6 +304,8 @@ def load_model_file(path: str | Path) -> tuple[NoiseNCA, dict]:
         p = p / "model.json"
     cap = FILE_LIMITS["max_json_chars"]
     try:
+        if p.stat().st_size > FILE_LIMITS["max_json_bytes"]:
+            raise ModelFormatError(f"model file {p} is {p.stat().st_size} bytes; the loader reads at most {FILE_LIMITS['max_json_bytes']}")
         if p.stat().st_size > 4 * cap:  # before reading: at most 4 bytes per character
             raise ModelFormatError(f"model file {p} is {p.stat().st_size} bytes; the loader reads at most {cap} characters")
         text = p.read_text(encoding="utf-8")
@@ -270,3 +320,36 @@ def load_model_file(path: str | Path) -> tuple[NoiseNCA, dict]:
         return load_model_document(doc)
     except ModelFormatError as e:
         raise ModelFormatError(f"{p}: {e}") from None
+
+
+def record_onnx_digest(folder: str | Path) -> str:
+    """Records field.onnx's SHA-256 in model.json (files.onnx_sha256) for a folder exported before the
+    digest existed: "added", "current" (nothing written) or "no onnx". Idempotent. The file is first
+    checked to be exactly the graph model.json's weights give (field.onnx is deterministic), so no
+    stale or corrupted file is ever blessed; model.json is replaced atomically."""
+    from .onnx_field import field_onnx_bytes
+
+    folder = Path(folder)
+    path = folder / "model.json"
+    load_model_file(path)  # the loader's checks, size caps included
+    doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
+    files = doc.get("files") or {}
+    if files.get("onnx") is None:
+        return "no onnx"
+    onnx_path = folder / check_file_ref(files["onnx"], "files.onnx")
+    if onnx_path.stat().st_size > FILE_LIMITS["max_onnx_bytes"]:
+        raise ModelFormatError(f"{onnx_path} is {onnx_path.stat().st_size} bytes; the loader reads at most {FILE_LIMITS['max_onnx_bytes']}")
+    onnx = onnx_path.read_bytes()
+    model, _ = load_model_document(doc)
+    if onnx != field_onnx_bytes(model):
+        raise ModelFormatError(f"{onnx_path} is not the field graph of {path}'s weights; re-export the model (nca-export {folder} --out {folder})")
+    digest = onnx_digest(onnx)
+    if files.get(ONNX_DIGEST) == digest:
+        return "current"
+    rest = {k: v for k, v in files.items() if k not in ("onnx", ONNX_DIGEST)}
+    doc["files"] = {"onnx": files["onnx"], ONNX_DIGEST: digest, **rest}
+    text = model_text(doc)
+    tmp = folder / f".model.json.{os.getpid()}.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return "added"

@@ -95,5 +95,11 @@ def build_field_graph(model: NoiseNCA) -> onnx.ModelProto:
     return m
 
 
+def field_onnx_bytes(model: NoiseNCA) -> bytes:
+    """field.onnx's bytes: the same weights always give the same bytes (model.json records their
+    SHA-256, and the loader checks the graph against model.json; docs/model-format.md)."""
+    return build_field_graph(model).SerializeToString()
+
+
 def write_field_onnx(model: NoiseNCA, path: str | Path) -> None:
-    onnx.save(build_field_graph(model), str(path))
+    Path(path).write_bytes(field_onnx_bytes(model))
