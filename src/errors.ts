@@ -97,3 +97,63 @@ export class DeviceLostError extends NcaError {
 export class OnnxMissingError extends NcaError {
   override name = 'OnnxMissingError';
 }
+
+/** A network or HTTP failure while fetching a file (model.json, field.onnx, a thumbnail, a manifest). */
+export class ModelFetchError extends NcaError {
+  override name = 'ModelFetchError';
+  constructor(
+    readonly url: string,
+    message: string,
+    /** The HTTP status of a response that was not ok; undefined for network and body failures. */
+    readonly status?: number,
+  ) {
+    super(`${url}: ${message}`);
+  }
+}
+
+/**
+ * A file is larger than its cap (MODEL_LIMITS): refused from its Content-Length, or as soon as
+ * the bytes read pass the cap, so no more than the cap is ever held. `size` is the declared
+ * length, or the bytes read when the cap was passed (the file is at least that long).
+ */
+export class FileTooLargeError extends ModelFetchError {
+  override name = 'FileTooLargeError';
+  constructor(
+    url: string,
+    readonly cap: number,
+    readonly size: number,
+    declared: boolean,
+  ) {
+    super(url, `${declared ? `Content-Length ${size} bytes exceeds` : `more than ${cap} bytes, over`} the cap of ${cap} bytes`);
+  }
+}
+
+/**
+ * A file reference (files.onnx, files.thumbnail, a manifest's path or thumbnail) is not a plain
+ * relative path inside its folder, or does not resolve inside the folder on the same origin.
+ */
+export class FileReferenceError extends ModelFormatError {
+  override name = 'FileReferenceError';
+}
+
+/** field.onnx's SHA-256 is not the one model.json records in files.onnx_sha256. */
+export class OnnxDigestError extends ModelFormatError {
+  override name = 'OnnxDigestError';
+  constructor(
+    readonly expected: string,
+    readonly actual: string,
+  ) {
+    super('files.onnx_sha256', `field.onnx has SHA-256 ${actual}, model.json records ${expected}`);
+  }
+}
+
+/**
+ * field.onnx is not a well-formed ONNX file, or its graph is not the field graph of model.json
+ * (inputs, outputs, operators, initializer shapes and values; docs/model-format.md).
+ */
+export class OnnxGraphError extends ModelFormatError {
+  override name = 'OnnxGraphError';
+  constructor(message: string) {
+    super('files.onnx', message);
+  }
+}

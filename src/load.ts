@@ -1,5 +1,9 @@
-import { NcaError } from './errors.js';
-import { type NcaModel, parseModelText } from './model.js';
+import { checkFieldOnnx } from './cpu/field-onnx-check.js';
+import { ModelFormatError } from './errors.js';
+import { type Fetch, fetchCapped } from './fetch-capped.js';
+import { resolveFileRef } from './file-ref.js';
+import { MODEL_LIMITS, type NcaModel, parseModelText } from './model.js';
+import { checkOnnxDigest } from './onnx-digest.js';
 
 /** A validated model plus the bytes of its field.onnx when it has one. */
 export interface LoadedModel {
@@ -7,36 +11,31 @@ export interface LoadedModel {
   readonly onnx?: Uint8Array;
 }
 
-/** A network or HTTP failure while fetching a model's files. */
-export class ModelFetchError extends NcaError {
-  override name = 'ModelFetchError';
-  constructor(
-    readonly url: string,
-    message: string,
-  ) {
-    super(`${url}: ${message}`);
-  }
-}
+export { ModelFetchError } from './errors.js';
+export type { Fetch } from './fetch-capped.js';
 
-type Fetch = (url: string) => Promise<Response>;
-
-/** Fetches and validates model.json, then its field.onnx (relative to model.json) if listed. */
+/**
+ * Fetches and validates model.json, then its field.onnx (relative to model.json, same origin)
+ * if listed, each under its MODEL_LIMITS byte cap. field.onnx must hash to files.onnx_sha256 and
+ * be the field graph of model.json's weights (src/cpu/field-onnx-check.ts): every mismatch is a
+ * typed error here, never at an engine's first step.
+ */
 export async function loadModel(modelUrl: string | URL, fetchFn: Fetch = (u) => fetch(u)): Promise<LoadedModel> {
   const base = new URL(modelUrl, (globalThis as { location?: { href: string } }).location?.href);
-  const model = parseModelText(await (await get(base.href, fetchFn)).text());
-  if (!model.files.onnx) return { model };
-  const onnxUrl = new URL(model.files.onnx, base).href;
-  const onnx = new Uint8Array(await (await get(onnxUrl, fetchFn)).arrayBuffer());
+  const model = parseModelText(decodeUtf8(await fetchCapped(base.href, MODEL_LIMITS.maxJsonBytes, fetchFn)));
+  const { onnx: ref, onnxSha256 } = model.files;
+  if (ref === undefined || onnxSha256 === undefined) return { model };
+  const onnx = await fetchCapped(resolveFileRef(ref, base, 'files.onnx').href, MODEL_LIMITS.maxOnnxBytes, fetchFn);
+  checkOnnxDigest(onnx, onnxSha256);
+  checkFieldOnnx(onnx, model);
   return { model, onnx };
 }
 
-async function get(url: string, fetchFn: Fetch): Promise<Response> {
-  let response: Response;
+/** Strict UTF-8: Response.text() would replace bad bytes, hiding a corrupted file. */
+function decodeUtf8(bytes: Uint8Array): string {
   try {
-    response = await fetchFn(url);
-  } catch (e) {
-    throw new ModelFetchError(url, e instanceof Error ? e.message : String(e));
+    return new TextDecoder('utf-8', { fatal: true }).decode(bytes);
+  } catch {
+    throw new ModelFormatError('model.json', 'is not valid UTF-8');
   }
-  if (!response.ok) throw new ModelFetchError(url, `HTTP ${response.status}`);
-  return response;
 }

@@ -1,8 +1,14 @@
 import { decodeFloat32 } from './base64.js';
 import { ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from './errors.js';
+import { checkFileRef, MAX_FILE_REF_CHARS } from './file-ref.js';
 import { asArray, asInteger, asNumber, asObject, asString, type JsonObject } from './json-read.js';
+import { isSolverName, SOLVER_NAMES } from './tableaux.js';
 
-/** The reader's caps: anything larger is refused before it is decoded. */
+/**
+ * The reader's caps: anything larger is refused before it is decoded. The byte caps apply
+ * before a body is read (src/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
+ * holds the Python exporter to the same numbers, so it writes no file the loader refuses.
+ */
 export const MODEL_LIMITS = {
   minChannels: 3,
   maxChannels: 64,
@@ -10,6 +16,14 @@ export const MODEL_LIMITS = {
   maxHidden: 1024,
   /** model.json text at most this long (the largest legal model is about 1.5 MB). */
   maxJsonChars: 16 * 1024 * 1024,
+  /** model.json's bytes (UTF-8). */
+  maxJsonBytes: 16 * 1024 * 1024,
+  /** field.onnx's bytes (the largest legal model's is about 1.6 MB). */
+  maxOnnxBytes: 16 * 1024 * 1024,
+  /** A thumbnail's bytes (target.png is at most 64 px, a few KB). */
+  maxThumbnailBytes: 1024 * 1024,
+  /** A manifest's bytes (about 450 bytes a model). */
+  maxManifestBytes: 4 * 1024 * 1024,
   maxNameChars: 256,
   /** noise_level must lie in (minNoiseLevel, maxNoiseLevel]. */
   minNoiseLevel: 0,
@@ -58,7 +72,8 @@ export interface NcaModel {
   readonly b1: Float32Array;
   /** [channels, hidden] row-major. */
   readonly w2: Float32Array;
-  readonly files: { readonly onnx?: string; readonly thumbnail?: string };
+  /** References relative to model.json (checked by src/file-ref.ts); onnxSha256 is field.onnx's SHA-256, lowercase hex. */
+  readonly files: { readonly onnx?: string; readonly onnxSha256?: string; readonly thumbnail?: string };
   readonly training?: TrainingInfo;
 }
 
@@ -152,16 +167,23 @@ function readTensor(v: unknown, field: string, shape: readonly number[]): Float3
 function readFiles(v: unknown): NcaModel['files'] {
   if (v === undefined) return {};
   const files = asObject(v, 'files');
-  const out: { onnx?: string; thumbnail?: string } = {};
+  const out: { onnx?: string; onnxSha256?: string; thumbnail?: string } = {};
   for (const key of ['onnx', 'thumbnail'] as const) {
     const p = files[key];
     if (p === undefined || p === null) continue;
-    const path = asString(p, `files.${key}`, 1024);
-    // Paths are relative to model.json; an absolute path or a URL would escape the model folder.
-    if (path === '' || path.startsWith('/') || /^[a-z][a-z0-9+.-]*:/i.test(path)) {
-      throw new ModelFormatError(`files.${key}`, `must be a relative path, got ${JSON.stringify(path)}`);
-    }
-    out[key] = path;
+    // Relative to model.json and inside its folder: the grammar is checked here, the resolved URL at load.
+    out[key] = checkFileRef(asString(p, `files.${key}`, MAX_FILE_REF_CHARS), `files.${key}`);
+  }
+  const digest = files['onnx_sha256'];
+  if (digest !== undefined && digest !== null) {
+    const hex = asString(digest, 'files.onnx_sha256', 64);
+    if (!/^[0-9a-f]{64}$/.test(hex)) throw new ModelFormatError('files.onnx_sha256', `must be 64 lowercase hex digits, got ${JSON.stringify(hex)}`);
+    if (out.onnx === undefined) throw new ModelFormatError('files.onnx_sha256', 'is given without files.onnx');
+    out.onnxSha256 = hex;
+  }
+  // model.json is the one source of truth of the weights: a field.onnx is run only when bound to it.
+  if (out.onnx !== undefined && out.onnxSha256 === undefined) {
+    throw new ModelFormatError('files.onnx_sha256', 'is missing: files.onnx needs its SHA-256 (re-export, or run scripts/migrate-onnx-digest.sh)');
   }
   return out;
 }
@@ -178,6 +200,10 @@ function readTraining(v: unknown): TrainingInfo {
   };
   const texture = optString('texture');
   const solver = optString('solver');
+  // Hosts run a model with its training solver: an unknown name is an error here, never a silent Euler.
+  if (solver !== undefined && !isSolverName(solver)) {
+    throw new ModelFormatError('training.solver', `expected one of ${JSON.stringify(SOLVER_NAMES)}, got ${JSON.stringify(solver)}`);
+  }
   const dt = optNumber('dt');
   const iterations = optNumber('iterations');
   const finalLoss = optNumber('final_loss');

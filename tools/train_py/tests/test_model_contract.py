@@ -38,6 +38,11 @@ def test_python_limits_are_the_typescript_loaders():
     assert (ts["minNoiseLevel"], ts["maxNoiseLevel"]) == MODEL_LIMITS["noise_level"]
     assert ts["maxJsonChars"] == FILE_LIMITS["max_json_chars"]
     assert ts["maxNameChars"] == FILE_LIMITS["max_name_chars"]
+    # The byte caps src/fetch-capped.ts applies before reading a body.
+    assert ts["maxJsonBytes"] == FILE_LIMITS["max_json_bytes"]
+    assert ts["maxOnnxBytes"] == FILE_LIMITS["max_onnx_bytes"]
+    assert ts["maxThumbnailBytes"] == FILE_LIMITS["max_thumbnail_bytes"]
+    assert ts["maxManifestBytes"] == FILE_LIMITS["max_manifest_bytes"]
     json_read = (REPO / "src" / "json-read.ts").read_text()
     assert f"maxLength = {FILE_LIMITS['max_string_chars']}" in json_read  # asString's default cap
 
@@ -88,6 +93,8 @@ REFUSED = [
     ("dt text", _training("dt", "one"), "training.dt"),
     ("texture 2000", _training("texture", "t" * 2000), "training.texture"),
     ("source missing", _training("source", None), "training.source"),
+    ("solver unknown", _training("solver", "rk5"), "training.solver must be one of"),
+    ("solver upper case", _training("solver", "RK4"), "training.solver must be one of"),
 ]
 
 

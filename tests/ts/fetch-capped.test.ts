@@ -1,0 +1,91 @@
+import { gzipSync } from 'node:zlib';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { FileTooLargeError, ModelFetchError } from '../../src/errors.js';
+import { fetchCapped } from '../../src/fetch-capped.js';
+import { endless, startServer, type TestServer } from './helpers/http-server.js';
+
+// Issue 10, part 4: bodies are read as a stream under a cap, after the declared length is
+// checked, against a real HTTP server (node:http) through the platform's fetch.
+
+const CAP = 64 * 1024;
+const CHUNK = new Uint8Array(16 * 1024).fill(7);
+
+describe('fetchCapped', () => {
+  let server: TestServer;
+  beforeAll(async () => {
+    server = await startServer();
+  });
+  afterAll(() => server.close());
+
+  it('reads a body of exactly the cap, with or without Content-Length', async () => {
+    const body = new Uint8Array(CAP).map((_, i) => i % 251);
+    server.serve('/exact', body);
+    server.serve('/exact-chunked', body, { chunked: true });
+    for (const path of ['/exact', '/exact-chunked']) expect(await fetchCapped(`${server.origin}${path}`, CAP)).toEqual(body);
+    server.serve('/empty', new Uint8Array(0));
+    expect((await fetchCapped(`${server.origin}/empty`, CAP)).length).toBe(0);
+  });
+
+  it('refuses a declared Content-Length over the cap before reading the body, naming the URL and the cap', async () => {
+    // 600 MB declared (the size of the issue's report), of which the server sends a little.
+    const huge = endless(CHUNK, { 'content-length': 600 * 1024 * 1024 });
+    server.route('/declared', huge.route);
+    const url = `${server.origin}/declared`;
+    const e = await fetchCapped(url, CAP).catch((x: unknown) => x);
+    expect(e).toBeInstanceOf(FileTooLargeError);
+    expect(e).toBeInstanceOf(ModelFetchError);
+    const t = e as FileTooLargeError;
+    expect([t.url, t.cap, t.size]).toEqual([url, CAP, 600 * 1024 * 1024]);
+    expect(t.message).toContain(url);
+    expect(t.message).toContain(`${CAP} bytes`);
+  });
+
+  it('stops an endless body without Content-Length as soon as it passes the cap', async () => {
+    const stream = endless(CHUNK);
+    server.route('/endless', stream.route);
+    const t0 = performance.now();
+    const e = await fetchCapped(`${server.origin}/endless`, CAP).catch((x: unknown) => x);
+    expect(e).toBeInstanceOf(FileTooLargeError);
+    const t = e as FileTooLargeError;
+    // The error says how much was read: more than the cap, by at most one network chunk.
+    expect(t.size).toBeGreaterThan(CAP);
+    expect(t.size).toBeLessThanOrEqual(CAP + 1024 * 1024);
+    expect(performance.now() - t0).toBeLessThan(5000);
+  });
+
+  it('does not trust Content-Length for a compressed body: a gzip bomb stops at the cap', async () => {
+    // 64 MB of zeros is 64 KB of gzip: the header says 64 KB, the decoded body is a thousand times more.
+    const bomb = gzipSync(new Uint8Array(64 * 1024 * 1024));
+    server.route('/bomb', (_req, res) => {
+      res.writeHead(200, { 'content-encoding': 'gzip', 'content-length': bomb.length });
+      res.end(bomb);
+    });
+    expect(bomb.length).toBeLessThan(CAP * 2);
+    const e = await fetchCapped(`${server.origin}/bomb`, CAP * 2).catch((x: unknown) => x);
+    expect(e).toBeInstanceOf(FileTooLargeError);
+    expect((e as FileTooLargeError).size).toBeLessThanOrEqual(CAP * 2 + 1024 * 1024);
+  });
+
+  it('an HTTP error is a ModelFetchError with its status; a refused connection one without', async () => {
+    const e = (await fetchCapped(`${server.origin}/missing`, CAP).catch((x: unknown) => x)) as ModelFetchError;
+    expect(e).toBeInstanceOf(ModelFetchError);
+    expect(e.status).toBe(404);
+    expect(e.message).toBe(`${server.origin}/missing: HTTP 404`);
+    const down = await startServer();
+    const origin = down.origin;
+    await down.close();
+    const n = (await fetchCapped(`${origin}/x`, CAP).catch((x: unknown) => x)) as ModelFetchError;
+    expect(n).toBeInstanceOf(ModelFetchError);
+    expect(n.status).toBeUndefined();
+  });
+
+  it('a connection cut mid-body is a ModelFetchError', async () => {
+    server.route('/cut', (_req, res) => {
+      res.writeHead(200, { 'content-length': 4 * CHUNK.length });
+      res.write(CHUNK, () => res.destroy());
+    });
+    const e = await fetchCapped(`${server.origin}/cut`, CAP).catch((x: unknown) => x);
+    expect(e).toBeInstanceOf(ModelFetchError);
+    expect(e).not.toBeInstanceOf(FileTooLargeError);
+  });
+});
