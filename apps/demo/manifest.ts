@@ -1,8 +1,14 @@
+import { FileTooLargeError, ModelFetchError, NcaError } from '../../src/errors.js';
+import { type Fetch, fetchCapped } from '../../src/fetch-capped.js';
+import { resolveFileRef } from '../../src/file-ref.js';
+import { MODEL_LIMITS } from '../../src/model.js';
 import { isSolverName, type SolverName } from '../../src/tableaux.js';
 
 // public/models/manifest.json (docs/model-format.md): the models the demo offers. Older
 // manifests without "group", "image_size" or "noise_level" still load: the group is then
-// derived from what the entry does have.
+// derived from what the entry does have. The manifest must be on the page's origin, and its
+// paths name files inside its folder (src/file-ref.ts), so no link to the demo makes it
+// fetch and run a model from another site.
 
 export interface ManifestEntry {
   readonly id: string;
@@ -51,6 +57,16 @@ export function deriveGroup(texture: string, imageSize: number | undefined, nois
   return parts.join(' · ');
 }
 
+/** A manifest path as an absolute URL inside the manifest's folder; ManifestError otherwise. */
+function resolve(ref: string, base: URL, field: string): string {
+  try {
+    return resolveFileRef(ref, base, field).href;
+  } catch (e) {
+    if (e instanceof NcaError) throw new ManifestError(`manifest ${base.pathname}: ${e.message}`);
+    throw e;
+  }
+}
+
 /** Validates a parsed manifest; paths resolve against the manifest's URL. */
 export function parseManifest(json: unknown, base: URL): ManifestEntry[] {
   const root = json as { version?: unknown; models?: unknown };
@@ -71,8 +87,8 @@ export function parseManifest(json: unknown, base: URL): ManifestEntry[] {
     out.push({
       id,
       name: str(m['name']) ?? id,
-      url: new URL(path, base).href,
-      thumbnail: thumb ? new URL(thumb, base).href : undefined,
+      url: resolve(path, base, `models[${i}].path`),
+      thumbnail: thumb ? resolve(thumb, base, `models[${i}].thumbnail`) : undefined,
       texture,
       group: str(m['group']) ?? deriveGroup(texture, imageSize, noiseLevel, id),
       imageSize,
@@ -86,18 +102,29 @@ export function parseManifest(json: unknown, base: URL): ManifestEntry[] {
   return out;
 }
 
-export async function loadManifest(url: string): Promise<ManifestEntry[]> {
-  const base = new URL(url, location.href);
-  let response: Response;
+/** Fetches (at most MODEL_LIMITS.maxManifestBytes) and validates the manifest at `url`, relative to `page`. */
+export async function loadManifest(url: string, page: string = location.href, fetchFn?: Fetch): Promise<ManifestEntry[]> {
+  const origin = new URL(page).origin;
+  let base: URL;
   try {
-    response = await fetch(base.href);
+    base = new URL(url, page);
+  } catch {
+    throw new ManifestError(`the model manifest ${JSON.stringify(url.slice(0, 200))} is not a URL`);
+  }
+  if (base.origin !== origin || base.origin === 'null') {
+    throw new ManifestError(`the model manifest ${base.href} is not on this page's origin (${origin}); only manifests of this site are loaded`);
+  }
+  let bytes: Uint8Array;
+  try {
+    bytes = await fetchCapped(base.href, MODEL_LIMITS.maxManifestBytes, fetchFn);
   } catch (e) {
+    if (e instanceof FileTooLargeError) throw new ManifestError(`the model manifest ${base.pathname} is too large (${e.message})`);
+    if (e instanceof ModelFetchError && e.status !== undefined) throw new ManifestError(`the model manifest ${base.pathname} is missing (HTTP ${e.status})`);
     throw new ManifestError(`the model manifest ${base.pathname} could not be fetched (${e instanceof Error ? e.message : String(e)})`);
   }
-  if (!response.ok) throw new ManifestError(`the model manifest ${base.pathname} is missing (HTTP ${response.status})`);
   let json: unknown;
   try {
-    json = JSON.parse(await response.text());
+    json = JSON.parse(new TextDecoder('utf-8', { fatal: true }).decode(bytes));
   } catch {
     // A dev server answers unknown paths with index.html.
     throw new ManifestError(`the model manifest ${base.pathname} is missing or is not JSON`);

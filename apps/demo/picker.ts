@@ -1,11 +1,12 @@
 import type { ManifestEntry } from './manifest.js';
 import { type ModelGroup, optionLabels, solverLabel, trainingDescription, trainingSummary } from './model-groups.js';
+import { showThumbnail } from './thumbnail.js';
 
 // The demo's model picker: a listbox of cards, one per texture (thumbnail, name, size and
 // noise level), each a group of options, one per training solver. One tab stop (roving
 // tabindex); Left / Right move between options, Up / Down between cards (to the same
 // solver where the card has it), Home / End to the ends; Enter or Space picks. Nothing is
-// fetched for a model until it is picked (thumbnails aside, loaded lazily).
+// fetched for a model until it is picked (thumbnails aside, loaded lazily by thumbnail.ts).
 
 export interface Picker {
   /** Marks the model selected (after a click, or when the page sets it). */
@@ -30,10 +31,9 @@ function buildCard(group: ModelGroup, index: number, onPick: (id: string) => voi
   // Shown for sighted users; the group's name and the options carry the same text for assistive technology.
   const img = document.createElement('img');
   img.alt = '';
-  img.loading = 'lazy';
   img.decoding = 'async';
   img.setAttribute('aria-hidden', 'true');
-  if (group.thumbnail) img.src = group.thumbnail;
+  if (group.thumbnail) showThumbnail(img, group.thumbnail);
   const head = document.createElement('span');
   head.className = 'group-head';
   head.setAttribute('aria-hidden', 'true');
