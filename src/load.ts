@@ -1,5 +1,5 @@
 import { checkFieldOnnx } from './cpu/field-onnx-check.js';
-import { ModelFormatError } from './errors.js';
+import { ModelFetchError, ModelFormatError } from './errors.js';
 import { type Fetch, fetchCapped } from './fetch-capped.js';
 import { resolveFileRef } from './file-ref.js';
 import { MODEL_LIMITS, type NcaModel, parseModelText } from './model.js';
@@ -21,7 +21,7 @@ export type { Fetch } from './fetch-capped.js';
  * typed error here, never at an engine's first step.
  */
 export async function loadModel(modelUrl: string | URL, fetchFn: Fetch = (u) => fetch(u)): Promise<LoadedModel> {
-  const base = new URL(modelUrl, (globalThis as { location?: { href: string } }).location?.href);
+  const base = modelBase(modelUrl);
   const model = parseModelText(decodeUtf8(await fetchCapped(base.href, MODEL_LIMITS.maxJsonBytes, fetchFn)));
   const { onnx: ref, onnxSha256 } = model.files;
   if (ref === undefined || onnxSha256 === undefined) return { model };
@@ -29,6 +29,15 @@ export async function loadModel(modelUrl: string | URL, fetchFn: Fetch = (u) => 
   checkOnnxDigest(onnx, onnxSha256);
   checkFieldOnnx(onnx, model);
   return { model, onnx };
+}
+
+/** The model's URL, relative to the page where there is one; a typed error, not a TypeError, when it is none. */
+function modelBase(modelUrl: string | URL): URL {
+  try {
+    return new URL(modelUrl, (globalThis as { location?: { href: string } }).location?.href);
+  } catch {
+    throw new ModelFetchError(String(modelUrl).slice(0, 200), 'is not a valid URL');
+  }
 }
 
 /** Strict UTF-8: Response.text() would replace bad bytes, hiding a corrupted file. */

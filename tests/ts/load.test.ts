@@ -146,6 +146,8 @@ describe('loadModel', () => {
     const u = (await failure(`${server.origin}/utf8/model.json`)) as ModelFormatError;
     expect([u instanceof ModelFormatError, u.field]).toEqual([true, 'model.json']);
     expect(await failure(`${server.origin}/nothing/model.json`)).toBeInstanceOf(ModelFetchError);
+    // Node has no page URL to resolve a relative one against: a typed error, not a TypeError.
+    expect(await failure('models/x/model.json')).toBeInstanceOf(ModelFetchError);
     server.serve('/noonnx/model.json', golden);
     const n = (await failure(`${server.origin}/noonnx/model.json`)) as ModelFetchError;
     expect([n instanceof ModelFetchError, n.status, n.url]).toEqual([true, 404, `${server.origin}/noonnx/field.onnx`]);
