@@ -43,6 +43,8 @@ type GpuProbe = { readonly ok: true; readonly gpu: AcquiredDevice } | { readonly
 interface Shared {
   readonly probe: Promise<GpuProbe>;
   leases: number;
+  /** The probe found no device (set once it settles). */
+  failed: boolean;
 }
 
 /** The shared device of each GPU object (navigator.gpu in a page; Dawn's GPU object in Node). */
@@ -53,13 +55,17 @@ function sharedFor(gpu: GPU): Shared {
   if (s) return s;
   const entry: Shared = {
     leases: 0,
+    failed: false,
     probe: acquireDevice(gpu, 'noise-nca shared device').then(
       (acquired): GpuProbe => {
         // A lost device is forgotten, so the next engine probes again.
         void acquired.device.lost.then(() => forget(gpu, entry));
         return { ok: true, gpu: acquired };
       },
-      (e: unknown): GpuProbe => ({ ok: false, why: `WebGPU gave no adapter or device (${e instanceof Error ? e.message : String(e)})`, error: e }),
+      (e: unknown): GpuProbe => {
+        entry.failed = true;
+        return { ok: false, why: `WebGPU gave no adapter or device (${e instanceof Error ? e.message : String(e)})`, error: e };
+      },
     ),
   };
   s = entry;
@@ -121,6 +127,16 @@ export async function leaseSharedDevice(gpu: GPU | undefined = defaultGpu()): Pr
       p.gpu.device.destroy();
     },
   };
+}
+
+/**
+ * Forgets a probe of `gpu` that found no device, so the next lease asks for an adapter
+ * again. A failed probe is otherwise kept (a page without WebGPU asks once, not once per
+ * engine); recovery after a device loss calls this before each new attempt.
+ */
+export function forgetFailedProbe(gpu: GPU): void {
+  const s = shared.get(gpu);
+  if (s?.failed) forget(gpu, s);
 }
 
 /** Leases currently held on the shared device of `gpu` (for tests). */

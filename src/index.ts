@@ -1,6 +1,15 @@
 // Public entry point of the runtime.
 
-export { BACKEND_PREFERENCES, type BackendChoice, type BackendPreference, chooseBackend, type DeviceLease, isBackendPreference, leaseSharedDevice } from './backend.js';
+export {
+  BACKEND_PREFERENCES,
+  type BackendChoice,
+  type BackendPreference,
+  chooseBackend,
+  type DeviceLease,
+  forgetFailedProbe,
+  isBackendPreference,
+  leaseSharedDevice,
+} from './backend.js';
 export { CpuEngine } from './cpu/cpu-engine.js';
 export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine.js';
 export { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
@@ -12,6 +21,8 @@ export { type LoadedModel, loadModel, ModelFetchError } from './load.js';
 export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model.js';
 export { pcg, seededState } from './noise.js';
 export type { ScalarOrMap } from './params.js';
+export { type Recovered, recreateEngine } from './recover.js';
+export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './recovery-policy.js';
 export { stateToRgba } from './render-rgba.js';
 export { planStep, runSteps, type StepBackend, type StepOp, type StepPlan } from './solver.js';
 export { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX, type Tableau } from './tableaux.js';

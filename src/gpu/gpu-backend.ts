@@ -17,6 +17,9 @@ import { DEFAULT_TUNABLES, getPipelines, type Tunables } from './pipelines.js';
 import { GpuResources } from './resources.js';
 import { channelQuads } from './shader-source.js';
 
+/** How long a failed read-back waits for device.lost before it is reported as it is. */
+const LOSS_GRACE_MS = 200;
+
 const MAX_STAGES = Math.max(...Object.values(TABLEAUX).map((t) => t.b.length));
 
 export interface GpuGrid {
@@ -127,7 +130,11 @@ export class GpuBackend implements EngineBackend {
     pass.end();
     this.checker.copyOut(encoder);
     this.device.queue.submit([encoder.finish()]);
-    return this.checker.read();
+    try {
+      return await this.checker.read();
+    } catch (e) {
+      throw await this.lossOr(e);
+    }
   }
 
   seed(seed: number): void {
@@ -141,7 +148,11 @@ export class GpuBackend implements EngineBackend {
       const encoder = this.device.createCommandEncoder({ label: 'nca readState' });
       encoder.copyBufferToBuffer(this.currentState(), 0, staging, 0, this.bytesPerState);
       this.device.queue.submit([encoder.finish()]);
-      await staging.mapAsync(GPUMapMode.READ);
+      try {
+        await staging.mapAsync(GPUMapMode.READ);
+      } catch (e) {
+        throw await this.lossOr(e);
+      }
       const packed = new Float32Array(staging.getMappedRange().slice(0));
       staging.unmap();
       return unpackState(packed, this.channels, this.width * this.height);
@@ -190,6 +201,24 @@ export class GpuBackend implements EngineBackend {
     this.res.destroyAll();
     if (this.owner === 'owned') this.device.destroy();
     else if (this.owner !== 'external') this.owner.release();
+  }
+
+  /**
+   * A read-back that fails because the device is going away rejects (AbortError) before
+   * device.lost resolves; waiting a moment for the loss lets it fail as the DeviceLostError
+   * every later call throws, so a host sees one kind of failure for one loss.
+   */
+  private async lossOr(error: unknown): Promise<unknown> {
+    if (this.destroyed) return error;
+    let stop = (): void => {};
+    const late = new Promise<undefined>((resolve) => {
+      const timer = setTimeout(() => resolve(undefined), LOSS_GRACE_MS);
+      stop = () => clearTimeout(timer);
+    });
+    const info = await Promise.race([this.device.lost, late]);
+    stop();
+    if (!info) return error;
+    return this.lost ?? new DeviceLostError(info.reason, info.message);
   }
 
   /** Live GPU buffers this backend owns (for leak checks). */
