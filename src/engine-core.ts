@@ -1,16 +1,22 @@
 import type { DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
 import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
-import { EngineConfigError, EngineDestroyedError } from './errors.js';
+import { EngineConfigError, EngineDestroyedError, ModelRangeError } from './errors.js';
 import { Emitter } from './events.js';
 import type { NcaModel } from './model.js';
 import { checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
 import { planStep, type StepPlan } from './solver.js';
-import { isSolverName, type SolverName, TABLEAUX } from './tableaux.js';
+import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from './tableaux.js';
 
-/** The model's training solver when it names a known tableau, else Euler. */
+/**
+ * The model's training solver; Euler when the model does not say (an imported checkpoint).
+ * A training solver that names no known tableau is a ModelRangeError, not Euler: a model
+ * trained with another integrator, run under Euler, would look like a broken model.
+ */
 export function defaultSolver(model: NcaModel): SolverName {
   const s = model.training?.solver;
-  return isSolverName(s) ? s : 'euler';
+  if (s === undefined) return 'euler';
+  if (!isSolverName(s)) throw new ModelRangeError('training.solver', `unknown solver ${JSON.stringify(s)}; expected one of ${SOLVER_NAMES.join(', ')}`);
+  return s;
 }
 
 /**

@@ -8,7 +8,7 @@ export interface EngineOptions {
   readonly height: number;
   /** Seed of the initial state (docs/noise.md); default 0. */
   readonly seed?: number;
-  /** Default: the model's training solver when known, else 'euler'. */
+  /** Default: the model's training solver; 'euler' when the model names none (an unknown one is a ModelRangeError). */
   readonly solver?: SolverName;
   /** Time step, a scalar or an H x W map (local time steps); default 1. */
   readonly dt?: ScalarOrMap;
