@@ -2,7 +2,8 @@ import { type BackendPreference, isBackendPreference } from '../../src/backend.j
 import { isSolverName, SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
 
 // Validation of the <noise-nca> attributes: every problem is one message naming the
-// attribute, its value and what is allowed.
+// attribute, its value and what is allowed, so the element can report each bad attribute
+// once (apps/widget/reported.ts).
 
 export interface WidgetConfig {
   readonly src: string;
@@ -25,34 +26,50 @@ export const DT_RANGE = [0.001, 2] as const;
 
 type Get = (name: string) => string | null;
 
-export type Parsed = { readonly ok: true; readonly config: WidgetConfig } | { readonly ok: false; readonly errors: readonly string[] };
+/** One bad attribute: its name, its value (null: missing) and the message naming both. */
+export interface AttributeProblem {
+  readonly attribute: string;
+  readonly value: string | null;
+  readonly message: string;
+}
 
-function int(get: Get, name: string, fallback: number, min: number, max: number, errors: string[]): number {
+export type Parsed = { readonly ok: true; readonly config: WidgetConfig } | { readonly ok: false; readonly errors: readonly AttributeProblem[] };
+
+/** Collects the problems of one validation pass; `bad` records one. */
+class Problems {
+  readonly list: AttributeProblem[] = [];
+  constructor(private readonly get: Get) {}
+  bad(attribute: string, message: string): void {
+    this.list.push({ attribute, value: this.get(attribute), message });
+  }
+}
+
+function int(get: Get, name: string, fallback: number, min: number, max: number, errors: Problems): number {
   const raw = get(name);
   if (raw === null) return fallback;
   const v = Number(raw.trim());
   if (raw.trim() === '' || !Number.isInteger(v) || v < min || v > max) {
-    errors.push(`${name}="${raw}" must be an integer in [${min}, ${max}]`);
+    errors.bad(name, `${name}="${raw}" must be an integer in [${min}, ${max}]`);
     return fallback;
   }
   return v;
 }
 
 export function parseAttributes(get: Get): Parsed {
-  const errors: string[] = [];
+  const errors = new Problems(get);
   const src = get('src')?.trim() ?? '';
-  if (src === '') errors.push('src is required: the URL of a model.json (docs/model-format.md)');
+  if (src === '') errors.bad('src', 'src is required: the URL of a model.json (docs/model-format.md)');
   const solverRaw = get('solver');
   let solver: SolverName | undefined;
   if (solverRaw !== null) {
     if (isSolverName(solverRaw)) solver = solverRaw;
-    else errors.push(`solver="${solverRaw}" is not a solver; expected one of ${SOLVER_NAMES.join(', ')}`);
+    else errors.bad('solver', `solver="${solverRaw}" is not a solver; expected one of ${SOLVER_NAMES.join(', ')}`);
   }
   const dtRaw = get('dt');
   let dt: number | undefined;
   if (dtRaw !== null) {
     const v = Number(dtRaw.trim());
-    if (dtRaw.trim() === '' || !Number.isFinite(v) || v < DT_RANGE[0] || v > DT_RANGE[1]) errors.push(`dt="${dtRaw}" must be a number in [${DT_RANGE[0]}, ${DT_RANGE[1]}]`);
+    if (dtRaw.trim() === '' || !Number.isFinite(v) || v < DT_RANGE[0] || v > DT_RANGE[1]) errors.bad('dt', `dt="${dtRaw}" must be a number in [${DT_RANGE[0]}, ${DT_RANGE[1]}]`);
     else dt = v;
   }
   const seed = int(get, 'seed', 0, 0, 0xffffffff, errors);
@@ -63,8 +80,8 @@ export function parseAttributes(get: Get): Parsed {
   const backendRaw = get('backend') ?? 'auto';
   let backend: BackendPreference = 'auto';
   if (isBackendPreference(backendRaw)) backend = backendRaw;
-  else errors.push(`backend="${backendRaw}" must be one of auto, webgpu, cpu`);
+  else errors.bad('backend', `backend="${backendRaw}" must be one of auto, webgpu, cpu`);
   const paused = get('paused') !== null;
-  if (errors.length > 0) return { ok: false, errors };
+  if (errors.list.length > 0) return { ok: false, errors: errors.list };
   return { ok: true, config: { src, solver, dt, seed, size, backend, stepsPerFrame, maxSteps, paused } };
 }

@@ -3,8 +3,8 @@ import { defineNoiseNca, NoiseNcaElement } from './noise-nca-element.js';
 
 defineNoiseNca();
 
-export { parseAttributes, type WidgetConfig } from './attributes.js';
-export type { WidgetState } from './noise-nca-element.js';
+export { type AttributeProblem, parseAttributes, type WidgetConfig } from './attributes.js';
+export type { WidgetErrorDetail, WidgetState } from './noise-nca-element.js';
 export { defineNoiseNca, NoiseNcaElement };
 
 declare global {

@@ -58,7 +58,7 @@ test('the example page: one script tag, two widgets; the RK4-trained model grows
   expect(errors).toEqual([]);
 });
 
-test('attribute validation: console error and a visible error state', async ({ page }) => {
+test('attribute validation: a console error per bad attribute and a visible error state', async ({ page }) => {
   const errors = captureErrors(page);
   await addWidgets(page, [
     { src: MODEL_URL, solver: 'rk5', size: '64' },
@@ -80,7 +80,8 @@ test('attribute validation: console error and a visible error state', async ({ p
   expect((await info(page, '#w2')).error).toContain('src is required');
   await expect(page.locator('#w3')).toHaveAttribute('state', 'error', { timeout: 30_000 });
   expect((await info(page, '#w3')).error).toContain('HTTP 404');
-  expect(errors.filter((e) => e.startsWith('<noise-nca>:')).length).toBe(4);
+  // One console error per bad attribute (w0: solver; w1: dt, seed, size; w2: src) and one for the 404.
+  expect(errors.filter((e) => e.startsWith('<noise-nca>:')).length).toBe(6);
   // Fixing the attribute recovers.
   await page.locator('#w0').evaluate((el) => el.setAttribute('solver', 'heun'));
   await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });

@@ -1,8 +1,10 @@
 import { describe, expect, it } from 'vitest';
-import { parseAttributes } from '../../apps/widget/attributes.js';
+import { type AttributeProblem, parseAttributes } from '../../apps/widget/attributes.js';
+import { ReportedProblems } from '../../apps/widget/reported.js';
 
 // <noise-nca> attribute validation: every bad value gets one message naming the attribute,
-// its value and what is allowed; good values give the configuration.
+// its value and what is allowed; good values give the configuration. And the element's
+// record of what it reported: each bad attribute once per value.
 
 const parse = (attrs: Record<string, string>) => parseAttributes((name) => attrs[name] ?? null);
 
@@ -20,25 +22,54 @@ describe('<noise-nca> attributes', () => {
   });
 
   it.each([
-    [{}, 'src is required: the URL of a model.json (docs/model-format.md)'],
-    [{ src: '  ' }, 'src is required: the URL of a model.json (docs/model-format.md)'],
-    [{ src: 'a', solver: 'rk5' }, 'solver="rk5" is not a solver; expected one of euler, heun, midpoint, ralston, ssprk3, rk4'],
-    [{ src: 'a', dt: 'fast' }, 'dt="fast" must be a number in [0.001, 2]'],
-    [{ src: 'a', dt: '0' }, 'dt="0" must be a number in [0.001, 2]'],
-    [{ src: 'a', seed: '-1' }, 'seed="-1" must be an integer in [0, 4294967295]'],
-    [{ src: 'a', seed: '1.5' }, 'seed="1.5" must be an integer in [0, 4294967295]'],
-    [{ src: 'a', size: '4096' }, 'size="4096" must be an integer in [8, 512]'],
-    [{ src: 'a', size: '' }, 'size="" must be an integer in [8, 512]'],
-    [{ src: 'a', 'steps-per-frame': '0' }, 'steps-per-frame="0" must be an integer in [1, 64]'],
-    [{ src: 'a', 'max-steps': 'x' }, 'max-steps="x" must be an integer in [0, 1000000]'],
-    [{ src: 'a', backend: 'gpu' }, 'backend="gpu" must be one of auto, webgpu, cpu'],
-  ] as const)('%j: %s', (attrs, message) => {
-    expect(parse(attrs)).toEqual({ ok: false, errors: [message] });
+    [{}, 'src', null, 'src is required: the URL of a model.json (docs/model-format.md)'],
+    [{ src: '  ' }, 'src', '  ', 'src is required: the URL of a model.json (docs/model-format.md)'],
+    [{ src: 'a', solver: 'rk5' }, 'solver', 'rk5', 'solver="rk5" is not a solver; expected one of euler, heun, midpoint, ralston, ssprk3, rk4'],
+    [{ src: 'a', dt: 'fast' }, 'dt', 'fast', 'dt="fast" must be a number in [0.001, 2]'],
+    [{ src: 'a', dt: '0' }, 'dt', '0', 'dt="0" must be a number in [0.001, 2]'],
+    [{ src: 'a', seed: '-1' }, 'seed', '-1', 'seed="-1" must be an integer in [0, 4294967295]'],
+    [{ src: 'a', seed: '1.5' }, 'seed', '1.5', 'seed="1.5" must be an integer in [0, 4294967295]'],
+    [{ src: 'a', size: '4096' }, 'size', '4096', 'size="4096" must be an integer in [8, 512]'],
+    [{ src: 'a', size: '' }, 'size', '', 'size="" must be an integer in [8, 512]'],
+    [{ src: 'a', 'steps-per-frame': '0' }, 'steps-per-frame', '0', 'steps-per-frame="0" must be an integer in [1, 64]'],
+    [{ src: 'a', 'max-steps': 'x' }, 'max-steps', 'x', 'max-steps="x" must be an integer in [0, 1000000]'],
+    [{ src: 'a', backend: 'gpu' }, 'backend', 'gpu', 'backend="gpu" must be one of auto, webgpu, cpu'],
+  ] as const)('%j: %s', (attrs, attribute, value, message) => {
+    expect(parse(attrs)).toEqual({ ok: false, errors: [{ attribute, value, message }] });
   });
 
-  it('reports every bad attribute at once', () => {
+  it('reports every bad attribute at once, one problem per attribute', () => {
     const r = parse({ dt: 'x', size: '1' });
     expect(r.ok).toBe(false);
-    if (!r.ok) expect(r.errors).toHaveLength(3);
+    if (!r.ok) expect(r.errors.map((e) => e.attribute)).toEqual(['src', 'dt', 'size']);
+  });
+});
+
+describe('<noise-nca> reported problems', () => {
+  const problems = (attrs: Record<string, string>): readonly AttributeProblem[] => {
+    const r = parse({ src: 'm.json', ...attrs });
+    return r.ok ? [] : r.errors;
+  };
+  const names = (list: readonly AttributeProblem[]): string[] => list.map((p) => p.attribute);
+
+  it('static HTML: seven validation passes over six bad attributes report each attribute once', () => {
+    const bad = { solver: 'rk5', dt: 'fast', seed: '-1', size: '4096', backend: 'metal', 'steps-per-frame': '0' };
+    const log = new ReportedProblems();
+    // One pass per attributeChangedCallback of the upgrade, one for connectedCallback.
+    const reported = Array.from({ length: 7 }, () => log.fresh(problems(bad))).flat();
+    expect(names(reported)).toEqual(['solver', 'dt', 'seed', 'size', 'steps-per-frame', 'backend']);
+  });
+
+  it('reports an attribute again once its value changed, or after it was fine in between', () => {
+    const log = new ReportedProblems();
+    expect(names(log.fresh(problems({ dt: 'fast', seed: '-1' })))).toEqual(['dt', 'seed']);
+    // Another bad dt: reported; the unchanged seed is not.
+    expect(names(log.fresh(problems({ dt: 'slow', seed: '-1' })))).toEqual(['dt']);
+    // seed fixed, then broken the same way again: a new report.
+    expect(names(log.fresh(problems({ dt: 'slow' })))).toEqual([]);
+    expect(names(log.fresh(problems({ dt: 'slow', seed: '-1' })))).toEqual(['seed']);
+    // All fine (a successful build), then the old problem again.
+    expect(log.fresh([])).toEqual([]);
+    expect(names(log.fresh(problems({ dt: 'slow' })))).toEqual(['dt']);
   });
 });
