@@ -1,8 +1,10 @@
 import type { BackendChoice } from '../../src/backend.js';
 import type { RenderView } from '../../src/engine.js';
 import { defaultSolver } from '../../src/engine-core.js';
+import { DeviceLostError } from '../../src/errors.js';
 import type { AnyEngine } from '../../src/factory.js';
 import type { LoadedModel } from '../../src/load.js';
+import { LossBudget } from '../../src/recovery-policy.js';
 import type { SolverName } from '../../src/tableaux.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
@@ -12,10 +14,37 @@ import { type DemoState, serializeState } from './url-state.js';
 // The demo's whole state in one object, handed to every module (panels, controls, brush,
 // snapshot, keyboard, picker, loop, test hook): no module keeps state of its own.
 
+/** A state read back from a panel's engine: what a recovery after a device loss restores. */
+export interface Checkpoint {
+  readonly state: Float32Array;
+  /** The panel's step count when it was read. */
+  readonly steps: number;
+  /** app.eraseCount when it was read (brush strokes change the state without a step). */
+  readonly edits: number;
+}
+
 export interface Panel {
   readonly engine: AnyEngine;
   readonly canvas: HTMLCanvasElement;
   diverged: { step: number; reason: string } | undefined;
+  /** Steps the panel had taken before this engine took over (a restored checkpoint's). */
+  stepBase: number;
+  /** The engine's device was lost; the panel waits for its recovery and is not stepped. */
+  lost: boolean;
+  /** The last state read back (WebGPU panels, every few seconds while it changes). */
+  checkpoint: Checkpoint | undefined;
+}
+
+/** Recovery after a GPU device loss (apps/demo/recovery.ts). */
+export interface RecoveryState {
+  /** How many losses may still get WebGPU back (src/recovery-policy.ts). */
+  readonly budget: LossBudget;
+  /** A recovery is queued and has not started: further losses join it. */
+  queued: boolean;
+  /** Recoveries finished, for the page and the tests. */
+  count: number;
+  /** performance.now() of the last checkpoint. */
+  lastCheckpoint: number;
 }
 
 export interface DemoApp {
@@ -34,6 +63,7 @@ export interface DemoApp {
   eraseCount: number;
   autoResets: number;
   lastError: string | undefined;
+  readonly recovery: RecoveryState;
   readonly stats: { frames: number; steps: number; since: number };
 }
 
@@ -52,6 +82,7 @@ export function createApp(ui: Ui, state: DemoState): DemoApp {
     eraseCount: 0,
     autoResets: 0,
     lastError: undefined,
+    recovery: { budget: new LossBudget(), queued: false, count: 0, lastCheckpoint: performance.now() },
     stats: { frames: 0, steps: 0, since: performance.now() },
   };
 }
@@ -68,16 +99,27 @@ export function reportError(app: DemoApp, e: unknown): void {
   console.error(e);
 }
 
-/** Serialises every engine operation (steps, resets, rebuilds) in call order. */
+/**
+ * Serialises every engine operation (steps, resets, rebuilds) in call order. A device
+ * loss is reported once, by its devicelost event (apps/demo/recovery.ts); the work that was
+ * queued on the lost engine fails with DeviceLostError and is dropped without a report.
+ */
 export function enqueue(app: DemoApp, fn: () => Promise<void> | void): Promise<void> {
   app.pending++;
   app.chain = app.chain
     .then(fn)
-    .catch((e: unknown) => reportError(app, e))
+    .catch((e: unknown) => {
+      if (!(e instanceof DeviceLostError)) reportError(app, e);
+    })
     .finally(() => {
       app.pending--;
     });
   return app.chain;
+}
+
+/** The panel's steps since its seed, across a recovery that restored a checkpoint. */
+export function panelSteps(p: Panel | undefined): number {
+  return p ? p.stepBase + p.engine.steps : 0;
 }
 
 export function current(app: DemoApp): ManifestEntry | undefined {

@@ -1,5 +1,5 @@
 import { SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
-import { type DemoApp, enqueue, fill, solverLabel } from './app.js';
+import { type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
 import { rebuild, resetAll, stepAll } from './panels.js';
 import { saveSnapshot } from './snapshot.js';
 import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, roundDt, SPACING_RANGE, ZOOMS } from './url-state.js';
@@ -25,7 +25,7 @@ export function setSolver(app: DemoApp, i: number, s: SolverName): void {
 export function togglePlay(app: DemoApp): void {
   const { state } = app;
   state.playing = !state.playing;
-  if (state.playing && state.stop > 0 && (app.panels[0]?.engine.steps ?? 0) >= state.stop) state.stop = 0;
+  if (state.playing && state.stop > 0 && panelSteps(app.panels[0]) >= state.stop) state.stop = 0;
   syncControls(app);
 }
 

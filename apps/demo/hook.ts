@@ -1,5 +1,5 @@
 import type { DemoApp } from './app.js';
-import { enqueue } from './app.js';
+import { enqueue, panelSteps } from './app.js';
 import { eraseAt } from './brush.js';
 import { stepAll } from './panels.js';
 import { composite } from './snapshot.js';
@@ -10,7 +10,7 @@ import { render } from './view.js';
 export function demoHook(app: DemoApp) {
   return {
     state: (): Readonly<DemoState> => ({ ...app.state }),
-    steps: (): number[] => app.panels.map((p) => p.engine.steps),
+    steps: (): number[] => app.panels.map((p) => panelSteps(p)),
     backend: (): string | undefined => app.choice?.backend,
     diverged: (): boolean[] => app.panels.map((p) => p.diverged !== undefined),
     idle: (): Promise<void> => app.chain,
@@ -28,6 +28,19 @@ export function demoHook(app: DemoApp) {
       return p ? Array.from(await p.engine.readState()) : [];
     },
     erase: (x: number, y: number): Promise<void> => eraseAt(app, x, y),
+    /** Destroys the GPUDevice of every WebGPU panel, as a lost device would be; returns how many. */
+    loseDevice: (): number => {
+      const devices = new Set<GPUDevice>();
+      for (const p of app.panels) if ('device' in p.engine && p.engine.device instanceof GPUDevice) devices.add(p.engine.device);
+      for (const d of devices) d.destroy();
+      return devices.size;
+    },
+    /** Recoveries after a device loss so far, and whether a panel waits for one. */
+    recovery: (): { count: number; lost: boolean; checkpointSteps: (number | undefined)[] } => ({
+      count: app.recovery.count,
+      lost: app.panels.some((p) => p.lost),
+      checkpointSteps: app.panels.map((p) => p.checkpoint?.steps),
+    }),
     /** n steps on every panel, then a render (what a frame does, without the loop). */
     run: (n: number): Promise<void> =>
       enqueue(app, async () => {

@@ -1,12 +1,12 @@
-import { type DemoApp, dtOf, solverOf, updateUrl, view } from './app.js';
+import { type DemoApp, dtOf, panelSteps, solverOf, updateUrl, view } from './app.js';
 
 // What the page shows of the state: the panels' canvases, their labels and readouts, and
 // the controls' values.
 
 export function render(app: DemoApp): void {
   for (const p of app.panels) p.engine.render(p.canvas, view(app));
-  app.ui.stepCount.value = String(app.panels[0]?.engine.steps ?? 0);
-  document.body.dataset['steps'] = String(app.panels[0]?.engine.steps ?? 0);
+  app.ui.stepCount.value = String(panelSteps(app.panels[0]));
+  document.body.dataset['steps'] = String(panelSteps(app.panels[0]));
 }
 
 export function showPanels(app: DemoApp): void {
