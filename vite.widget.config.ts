@@ -4,8 +4,9 @@ import { defineConfig } from 'vite';
 // HTML page with one <script type="module">. This is vite's library-mode output shape
 // (an ES entry that keeps its exports) built through rollupOptions.input rather than
 // build.lib, because library mode inlines every asset as base64, which would put
-// onnxruntime-web's 30 MB .wasm inside the script. Here onnxruntime-web stays a separate
-// chunk with its .wasm beside it, both fetched only when a CPU engine starts.
+// onnxruntime-web's 15 MB .wasm inside the script. Here onnxruntime-web's wasm-only build
+// stays a separate chunk with its .wasm beside it, both fetched only when a CPU engine
+// starts; with threads, its worker threads load that same chunk again.
 export default defineConfig({
   publicDir: false,
   base: './',

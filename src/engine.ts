@@ -18,6 +18,12 @@ export interface EngineOptions {
   readonly dy?: ScalarOrMap;
   /** A state value with |s| above this counts as diverged; default 10, the Python study's bound. */
   readonly divergenceBound?: number;
+  /**
+   * CPU engine: wasm threads to compute the field with. Default: up to 4 (and the cores)
+   * where the page is cross-origin isolated, else 1; `engine.threads` says what it got and
+   * why. onnxruntime-web starts once per page, so the first CPU engine's count holds for all.
+   */
+  readonly cpuThreads?: number;
 }
 
 export interface DivergedEvent {

@@ -1,9 +1,10 @@
 // Bundles bench/gpu/wgsl-bench.ts and the runtime it imports into one ES module for Node
 // (scripts/gpu/prepare-wgsl-carry.sh): node scripts/gpu/bundle-wgsl-bench.mjs OUTFILE.
 // esbuild is the one vite depends on (pinned in package-lock.json). WGSL files imported with
-// ?raw become strings, as vite makes them. onnxruntime-web stays external: the CPU engine
-// imports it only when it starts, which the WGSL benchmark never does. The bundled `webgpu`
-// package loads dawn.node from dist/linux-x64/ beside the bundle.
+// ?raw become strings, as vite makes them. onnxruntime-web (the CPU engine's
+// onnxruntime-web/wasm) stays external: the CPU engine imports it only when it starts,
+// which the WGSL benchmark never does. The bundled `webgpu` package loads dawn.node from
+// dist/linux-x64/ beside the bundle.
 import { readFile } from 'node:fs/promises';
 import { dirname, resolve } from 'node:path';
 import { build } from 'esbuild';
@@ -31,7 +32,7 @@ const result = await build({
   platform: 'node',
   format: 'esm',
   target: 'node20',
-  external: ['onnxruntime-web'],
+  external: ['onnxruntime-web', 'onnxruntime-web/wasm'],
   plugins: [rawText],
   legalComments: 'none',
   logLevel: 'warning',

@@ -16,12 +16,18 @@ export interface CpuGrid {
   readonly divergenceBound: number;
 }
 
-/** The CPU engine's state and kernels: field by onnxruntime-web wasm, stages in TypeScript. */
+/**
+ * The CPU engine's state and kernels: field by onnxruntime-web wasm, stages in TypeScript.
+ * Per field evaluation the only copies are onnxruntime's own (the input into wasm memory,
+ * the result out of it); the result is used as k as it is, and the state, next and stage
+ * buffers are made once (each wrapped by one input tensor, ort-field.ts).
+ */
 export class CpuBackend implements EngineBackend {
   private readonly plane: number;
   private state: Float32Array;
   private next: Float32Array;
   private readonly stage: Float32Array;
+  /** k[i] = f(stage input i): the arrays onnxruntime returns, kept as they are (no copy). */
   private readonly k: Float32Array[] = [];
   private plan!: StepPlan;
   private dtMap!: Float32Array;
@@ -39,7 +45,6 @@ export class CpuBackend implements EngineBackend {
 
   setPlan(plan: StepPlan): void {
     this.plan = plan;
-    while (this.k.length < plan.stages) this.k.push(new Float32Array(this.grid.channels * this.plane));
   }
 
   setDt(dt: Float32Array): void {
@@ -105,10 +110,8 @@ export class CpuBackend implements EngineBackend {
   private stepBackend(): StepBackend {
     const dt = this.dtMap;
     return {
-      field: (op: Extract<StepOp, { kind: 'field' }>) => {
-        const k = this.k[op.stage];
-        if (!k) throw new RangeError(`no buffer for stage ${op.stage}`);
-        return this.field.evaluate(op.input === 'state' ? this.state : this.stage, k);
+      field: async (op: Extract<StepOp, { kind: 'field' }>) => {
+        this.k[op.stage] = await this.field.evaluate(op.input === 'state' ? this.state : this.stage);
       },
       combine: (op: Extract<StepOp, { kind: 'combine' }>) => {
         combineInto(op.target === 'stage' ? this.stage : this.next, this.state, dt, op.terms, this.k, this.plane);

@@ -3,24 +3,30 @@ import { EngineCore } from '../engine-core.js';
 import type { NcaModel } from '../model.js';
 import { checkGrid } from '../params.js';
 import { CpuBackend } from './cpu-backend.js';
-import { OrtField } from './ort-field.js';
+import { type CpuThreads, OrtField } from './ort-field.js';
 
 /** The deterministic CPU engine: field by onnxruntime-web wasm, stages in TypeScript (cpu-backend.ts). */
 export class CpuEngine extends EngineCore {
   readonly backend = 'cpu' as const;
+  /**
+   * The wasm threads the field runs on and why: several where the page is cross-origin
+   * isolated, else one (with the reason; options.cpuThreads asks for a count).
+   */
+  readonly threads: CpuThreads;
 
-  private constructor(model: NcaModel, impl: CpuBackend, options: EngineOptions) {
+  private constructor(model: NcaModel, impl: CpuBackend, options: EngineOptions, threads: CpuThreads) {
     super(model, options);
+    this.threads = threads;
     this.attach(impl, options);
   }
 
   /** Creates the engine on the exported field.onnx bytes. */
   static async create(model: NcaModel, onnx: Uint8Array, options: EngineOptions): Promise<CpuEngine> {
     checkGrid(options.width, options.height);
-    const field = await OrtField.create(onnx, model.channels, options.height, options.width);
+    const field = await OrtField.create(onnx, model.channels, options.height, options.width, options.cpuThreads);
     try {
       const grid = { channels: model.channels, width: options.width, height: options.height, noiseLevel: model.noiseLevel };
-      return new CpuEngine(model, new CpuBackend(field, { ...grid, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND }), options);
+      return new CpuEngine(model, new CpuBackend(field, { ...grid, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND }), options, field.threads);
     } catch (e) {
       await field.release();
       throw e;

@@ -1,7 +1,100 @@
 import type { Term } from '../solver.js';
 
-/** target = base + dt[p] * sum_t coef_t * k[stage_t], element-wise over a C x H x W state. */
+/**
+ * target = base + dt[p] * sum_t coef_t * k[stage_t], element-wise over a C x H x W state
+ * (p: the pixel; dt is one H x W map). The sum runs in doubles from 0 in term order and
+ * each value is rounded to float32 once, on store: the same bits as the plain loop
+ * (combineReference), in a loop per channel plane with one to four terms unrolled.
+ */
 export function combineInto(target: Float32Array, base: Float32Array, dt: Float32Array, terms: readonly Term[], k: readonly Float32Array[], plane: number): void {
+  const ks = terms.map((t) => {
+    const arr = k[t.stage];
+    if (!arr) throw new RangeError(`no buffer for stage ${t.stage}`);
+    if (arr.length !== base.length) throw new RangeError(`stage ${t.stage} holds ${arr.length} values, expected ${base.length}`);
+    return arr;
+  });
+  const n = base.length;
+  if (target.length !== n || dt.length !== plane || n % plane !== 0) throw new RangeError('combineInto: buffer sizes do not match');
+  const c = terms.map((t) => t.coef);
+  switch (ks.length) {
+    case 1:
+      combine1(target, base, dt, ks[0] as Float32Array, c[0] as number, plane);
+      return;
+    case 2:
+      combine2(target, base, dt, ks as [Float32Array, Float32Array], c as [number, number], plane);
+      return;
+    case 3:
+      combine3(target, base, dt, ks as [Float32Array, Float32Array, Float32Array], c as [number, number, number], plane);
+      return;
+    case 4:
+      combine4(target, base, dt, ks as [Float32Array, Float32Array, Float32Array, Float32Array], c as [number, number, number, number], plane);
+      return;
+    default:
+      combineReference(target, base, dt, terms, k, plane);
+  }
+}
+
+// In the unrolled loops `0 + c * k` keeps the reference's sum exactly, -0 included
+// (0 + -0 is +0), so every tableau gives the same bits through either path.
+
+function combine1(target: Float32Array, base: Float32Array, dt: Float32Array, k0: Float32Array, c0: number, plane: number): void {
+  for (let off = 0; off < base.length; off += plane) {
+    for (let p = 0; p < plane; p++) {
+      const i = off + p;
+      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number));
+    }
+  }
+}
+
+function combine2(target: Float32Array, base: Float32Array, dt: Float32Array, k: readonly [Float32Array, Float32Array], c: readonly [number, number], plane: number): void {
+  const [k0, k1] = k;
+  const [c0, c1] = c;
+  for (let off = 0; off < base.length; off += plane) {
+    for (let p = 0; p < plane; p++) {
+      const i = off + p;
+      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number));
+    }
+  }
+}
+
+function combine3(
+  target: Float32Array,
+  base: Float32Array,
+  dt: Float32Array,
+  k: readonly [Float32Array, Float32Array, Float32Array],
+  c: readonly [number, number, number],
+  plane: number,
+): void {
+  const [k0, k1, k2] = k;
+  const [c0, c1, c2] = c;
+  for (let off = 0; off < base.length; off += plane) {
+    for (let p = 0; p < plane; p++) {
+      const i = off + p;
+      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number) + c2 * (k2[i] as number));
+    }
+  }
+}
+
+function combine4(
+  target: Float32Array,
+  base: Float32Array,
+  dt: Float32Array,
+  k: readonly [Float32Array, Float32Array, Float32Array, Float32Array],
+  c: readonly [number, number, number, number],
+  plane: number,
+): void {
+  const [k0, k1, k2, k3] = k;
+  const [c0, c1, c2, c3] = c;
+  for (let off = 0; off < base.length; off += plane) {
+    for (let p = 0; p < plane; p++) {
+      const i = off + p;
+      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number) + c2 * (k2[i] as number) + c3 * (k3[i] as number));
+    }
+  }
+}
+
+/** The plain loop: any number of terms (and the definition the unrolled loops are tested against). */
+export function combineReference(target: Float32Array, base: Float32Array, dt: Float32Array, terms: readonly Term[], k: readonly Float32Array[], plane: number): void {
   const ks = terms.map((t) => {
     const arr = k[t.stage];
     if (!arr) throw new RangeError(`no buffer for stage ${t.stage}`);
@@ -20,9 +113,10 @@ export function combineInto(target: Float32Array, base: Float32Array, dt: Float3
 export function findDivergence(state: Float32Array, bound: number): 'nonfinite' | 'overflow' | null {
   let overflow = false;
   for (let i = 0; i < state.length; i++) {
-    const v = state[i] ?? 0;
-    if (!Number.isFinite(v)) return 'nonfinite';
-    if (Math.abs(v) > bound) overflow = true;
+    const v = state[i] as number;
+    // v - v is NaN exactly when v is NaN or infinite.
+    if (v - v !== 0) return 'nonfinite';
+    if (v > bound || v < -bound) overflow = true;
   }
   return overflow ? 'overflow' : null;
 }

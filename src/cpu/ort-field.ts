@@ -1,12 +1,71 @@
-import type * as Ort from 'onnxruntime-web';
-import { ModelFormatError } from '../errors.js';
+import type * as Ort from 'onnxruntime-web/wasm';
+import { EngineConfigError, ModelFormatError } from '../errors.js';
 
-// The update field f(s) through onnxruntime-web's wasm backend on the exported
-// field.onnx (docs/model-format.md). One thread, so results are deterministic.
+// The update field f(s) through onnxruntime-web's wasm backend on the exported field.onnx
+// (docs/model-format.md). The wasm-only build (`onnxruntime-web/wasm`, a 14.8 MB .wasm)
+// and nothing else: the all-in-one build's WebGPU backend (a 29.5 MB .wasm) is never used
+// here. Threads where the page is cross-origin isolated, else one (planThreads); either
+// way the results are the same bits (tests/e2e/cpu-threads.spec.ts checks it): the graph
+// has no reduction, and its convolutions split their outputs among the threads, not sums.
 
 type OrtModule = typeof Ort;
 
-let ortModule: Promise<OrtModule> | undefined;
+/** How many wasm threads onnxruntime-web computes the field with, and why. */
+export interface CpuThreads {
+  /** 1: the calling thread only; n > 1: it and n - 1 worker threads. */
+  readonly count: number;
+  readonly reason: string;
+}
+
+/** The most threads the CPU engine uses by default (onnxruntime-web's own cap). */
+export const MAX_DEFAULT_THREADS = 4;
+
+/** What planThreads looks at (globalThis in a page or in Node). */
+export interface ThreadEnvironment {
+  readonly node: boolean;
+  readonly crossOriginIsolated: boolean;
+  readonly sharedArrayBuffer: boolean;
+  readonly cores: number;
+}
+
+export function threadEnvironment(): ThreadEnvironment {
+  const g = globalThis as { crossOriginIsolated?: boolean; process?: { versions?: { node?: string } }; navigator?: { hardwareConcurrency?: number } };
+  return {
+    node: typeof g.process?.versions?.node === 'string',
+    crossOriginIsolated: g.crossOriginIsolated === true,
+    sharedArrayBuffer: typeof SharedArrayBuffer !== 'undefined',
+    cores: g.navigator?.hardwareConcurrency ?? 1,
+  };
+}
+
+export const NOT_ISOLATED_REASON =
+  'one thread: the page is not cross-origin isolated (serve it with Cross-Origin-Opener-Policy: same-origin and Cross-Origin-Embedder-Policy: require-corp or credentialless for threads)';
+
+/**
+ * The thread count for a request (undefined: as many as useful, up to MAX_DEFAULT_THREADS
+ * and the cores): threads need a cross-origin isolated page (SharedArrayBuffer); in Node
+ * the wasm build's worker threads do not start, so Node gets one.
+ */
+export function planThreads(requested: number | undefined, env: ThreadEnvironment = threadEnvironment()): CpuThreads {
+  if (requested !== undefined && !(Number.isInteger(requested) && requested >= 1 && requested <= 64)) {
+    throw new EngineConfigError('cpuThreads', `must be an integer in [1, 64], got ${requested}`);
+  }
+  if (requested === 1) return { count: 1, reason: 'one thread, as asked (cpuThreads: 1)' };
+  if (env.node) return { count: 1, reason: 'one thread: Node (threads are for cross-origin isolated pages)' };
+  if (!env.crossOriginIsolated || !env.sharedArrayBuffer) return { count: 1, reason: NOT_ISOLATED_REASON };
+  if (requested !== undefined) return { count: requested, reason: `${requested} threads, as asked (the page is cross-origin isolated)` };
+  const count = Math.max(1, Math.min(MAX_DEFAULT_THREADS, Math.floor(env.cores)));
+  return count === 1
+    ? { count, reason: 'one thread: the page is cross-origin isolated, but the machine reports one core' }
+    : { count, reason: `${count} threads: the page is cross-origin isolated (${env.cores} cores)` };
+}
+
+interface LoadedOrt {
+  readonly ort: OrtModule;
+  readonly threads: CpuThreads;
+}
+
+let loaded: Promise<LoadedOrt> | undefined;
 
 // onnxruntime-web's wasm backend runs one inference at a time per page ("Session already
 // started" otherwise), so runs of every session (two engines side by side, several
@@ -18,33 +77,51 @@ function serialized<T>(fn: () => Promise<T>): Promise<T> {
   return run;
 }
 
-/** Loads onnxruntime-web once; it finds its .wasm next to its own module, offline. */
-export function loadOrt(): Promise<OrtModule> {
-  ortModule ??= import('onnxruntime-web').then((ort) => {
-    // Threads would make reductions order-dependent and need cross-origin isolation.
-    ort.env.wasm.numThreads = 1;
-    return ort;
-  });
-  return ortModule;
+/**
+ * Loads onnxruntime-web's wasm build once per page; it finds its .wasm next to its own
+ * module, offline. Its thread count is fixed when it starts, so the first CPU engine's
+ * request holds for every later engine of the page (their `threads.reason` says so).
+ */
+export async function loadOrt(requested?: number): Promise<LoadedOrt> {
+  const plan = planThreads(requested);
+  loaded ??= import('onnxruntime-web/wasm').then(
+    (ort) => {
+      ort.env.wasm.numThreads = plan.count;
+      return { ort, threads: plan };
+    },
+    (e: unknown) => {
+      // A chunk that failed to arrive (offline) is asked for again by the next engine.
+      loaded = undefined;
+      throw e;
+    },
+  );
+  const got = await loaded;
+  if (got.threads.count === plan.count) return got;
+  return { ort: got.ort, threads: { count: got.threads.count, reason: `${got.threads.reason}; asked for ${plan.count}, but onnxruntime-web starts once per page` } };
 }
 
 export class OrtField {
   private invDx: Ort.Tensor;
   private invDy: Ort.Tensor;
+  /** One input tensor per buffer, made on its first evaluation and reused (it wraps the buffer, no copy). */
+  private readonly inputs = new WeakMap<Float32Array, Ort.Tensor>();
 
   private constructor(
     private readonly ort: OrtModule,
     private readonly session: Ort.InferenceSession,
     private readonly shape: readonly [number, number, number, number],
+    /** The wasm threads this field runs on (one count per page). */
+    readonly threads: CpuThreads,
   ) {
     this.invDx = new ort.Tensor('float32', new Float32Array([1]), [1, 1, 1, 1]);
     this.invDy = this.invDx;
   }
 
-  static async create(onnx: Uint8Array, channels: number, height: number, width: number): Promise<OrtField> {
-    const ort = await loadOrt();
+  /** A field over C x H x W states; `threads` asks for a wasm thread count (see planThreads). */
+  static async create(onnx: Uint8Array, channels: number, height: number, width: number, threads?: number): Promise<OrtField> {
+    const { ort, threads: got } = await loadOrt(threads);
     const session = await ort.InferenceSession.create(onnx, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
-    return new OrtField(ort, session, [1, channels, height, width]);
+    return new OrtField(ort, session, [1, channels, height, width], got);
   }
 
   /** Inverse spacings: length 1 (a scalar) or H x W (a per-pixel map). */
@@ -55,14 +132,27 @@ export class OrtField {
     this.invDy = new this.ort.Tensor('float32', invDy, dims(invDy));
   }
 
-  /** out = f(input); both C x H x W. */
-  async evaluate(input: Float32Array, out: Float32Array): Promise<void> {
-    const state = new this.ort.Tensor('float32', input, [...this.shape]);
-    const result = await serialized(() => this.session.run({ state, inv_dx: this.invDx, inv_dy: this.invDy }));
+  /**
+   * f(input), both C x H x W. Without `out` it resolves to the array onnxruntime-web
+   * returned (a fresh one per call, which the caller may keep: no copy); with `out` the
+   * result is copied into it. `input` must not change until the promise settles.
+   * (Preallocated output tensors would save onnxruntime's allocation, but its wasm backend
+   * does not write them back in 1.31: the result stays in wasm memory.)
+   */
+  async evaluate(input: Float32Array, out?: Float32Array): Promise<Float32Array> {
+    let state = this.inputs.get(input);
+    if (state === undefined) {
+      state = new this.ort.Tensor('float32', input, [...this.shape]);
+      this.inputs.set(input, state);
+    }
+    const feeds = { state, inv_dx: this.invDx, inv_dy: this.invDy };
+    const result = await serialized(() => this.session.run(feeds));
     const ds = result['ds'];
     if (ds === undefined) throw new ModelFormatError('files.onnx', 'field.onnx has no output named "ds"');
-    out.set(ds.data as Float32Array);
-    ds.dispose();
+    const data = ds.data as Float32Array;
+    if (out === undefined) return data;
+    out.set(data);
+    return out;
   }
 
   async release(): Promise<void> {

@@ -103,7 +103,7 @@ describe('CPU engine behaviour', () => {
     const evaluate = OrtField.prototype.evaluate;
     let calls = 0;
     // setDt between RK4's first and second field evaluations, while the step awaits them.
-    const spy = vi.spyOn(OrtField.prototype, 'evaluate').mockImplementation(function (this: OrtField, input: Float32Array, out: Float32Array) {
+    const spy = vi.spyOn(OrtField.prototype, 'evaluate').mockImplementation(function (this: OrtField, input: Float32Array, out?: Float32Array) {
       calls++;
       if (calls === 1) e.setDt(0.25);
       return evaluate.call(this, input, out);

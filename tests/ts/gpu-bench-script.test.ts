@@ -37,7 +37,7 @@ describe('GPU benchmark bundle', () => {
       const text = readFileSync(file, 'utf8');
       expect(text).toContain('@compute');
       expect(text).not.toMatch(/\?raw/);
-      expect(text).toContain('import("onnxruntime-web")');
+      expect(text).toContain('import("onnxruntime-web/wasm")');
       expect(text).toContain('"dawn.node"');
       expect(text.length).toBeLessThan(1_000_000);
     } finally {
