@@ -4,9 +4,11 @@ import { parseModelText } from '../src/model.js';
 import { TABLEAUX } from '../src/tableaux.js';
 import { budgetFor, type Row, SIZES, SOLVERS } from './measure.js';
 import { ortEvalsPerSecond } from './ort-field-bench.js';
-import { benchOurEngines } from './our-engines.js';
+import { benchWgslEngine } from './our-engines.js';
 
-// Browser side of `npm run bench`: all four engines on the same adapter.
+// Browser side of `npm run bench` (browser.html): onnxruntime-web's WebGPU and wasm backends
+// (its all-in-one WebGPU build) and our WGSL engine on the same adapter. The CPU engine
+// configurations run in pages of their own (cpu-page.html), timed in turn by the driver.
 
 export async function runBrowserBench(modelUrl: string, sizes: readonly number[] = SIZES): Promise<{ adapter: string; rows: Row[] }> {
   const rows: Row[] = [];
@@ -31,7 +33,7 @@ export async function runBrowserBench(modelUrl: string, sizes: readonly number[]
         }
       }
     }
-    await benchOurEngines('chromium', model, onnx, device, report, sizes);
+    if (device) await benchWgslEngine('chromium', model, device, report, sizes);
   } finally {
     device?.destroy();
   }

@@ -1,38 +1,43 @@
-import { CpuEngine } from '../src/cpu/cpu-engine.js';
 import { GpuEngine } from '../src/gpu/gpu-engine.js';
 import type { NcaModel } from '../src/model.js';
-import { budgetFor, type Row, SIZES, SOLVERS, stepsPerSecond } from './measure.js';
+import type { SolverName } from '../src/tableaux.js';
+import { CPU_CONFIG_ROWS, type CpuConfig, EngineSlicer } from './cpu-configs.js';
+import { budgetFor, type Row, SIZES, type SliceRunner, SOLVERS, stepsPerSecond } from './measure.js';
 
-// Steps per second of our two engines, in whatever environment this module runs in.
+// Steps per second of our engines, in whatever environment this module runs in: the WGSL
+// engine on its own, the CPU engine configurations as SliceRunners for measure.ts's interleave.
 
-export async function benchOurEngines(
-  env: string,
-  model: NcaModel,
-  onnx: Uint8Array,
-  device: GPUDevice | undefined,
-  report: (row: Row) => void,
-  sizes: readonly number[] = SIZES,
-): Promise<void> {
-  // Pipelines depend only on the model, and are cached per device (GPU) or module
-  // (ORT wasm), so only the first measurement of each engine needs a warm-up step.
+export async function benchWgslEngine(env: string, model: NcaModel, device: GPUDevice, report: (row: Row) => void, sizes: readonly number[] = SIZES): Promise<void> {
+  // Pipelines depend only on the model and are cached per device, so only the first
+  // measurement needs a warm-up step.
   let first = true;
   for (const size of sizes) {
     for (const solver of SOLVERS) {
-      if (device) {
-        const gpu = await GpuEngine.create(model, { width: size, height: size, solver, device });
-        try {
-          report({ env, engine: 'ours: WGSL engine', solver, size, stepsPerSecond: await stepsPerSecond((n) => gpu.step(n), budgetFor(size), 4096, first) });
-        } finally {
-          gpu.destroy();
-        }
-      }
-      const cpu = await CpuEngine.create(model, onnx, { width: size, height: size, solver });
+      const gpu = await GpuEngine.create(model, { width: size, height: size, solver, device });
       try {
-        report({ env, engine: 'ours: CPU engine (ORT wasm + TS stages)', solver, size, stepsPerSecond: await stepsPerSecond((n) => cpu.step(n), budgetFor(size), 4096, first) });
+        report({ env, engine: 'ours: WGSL engine', solver, size, stepsPerSecond: await stepsPerSecond((n) => gpu.step(n), budgetFor(size), 4096, first) });
       } finally {
-        cpu.destroy();
+        gpu.destroy();
       }
       first = false;
     }
   }
+}
+
+/** A CPU engine configuration timed in this process (Node: every configuration shares it). */
+export function inProcessRunner(env: string, config: CpuConfig, model: NcaModel, onnx: Uint8Array, log?: (line: string) => void): SliceRunner {
+  const slicer = new EngineSlicer(config, model, onnx);
+  let said = false;
+  return {
+    env,
+    engine: CPU_CONFIG_ROWS[config],
+    async prepare(size, solver) {
+      const ms = await slicer.prepare(size, solver as SolverName);
+      if (!said) log?.(`  ${env} ${config}: threads ${slicer.threads}`);
+      said = true;
+      return ms;
+    },
+    slice: (ms, chunk) => slicer.slice(ms, chunk),
+    dispose: () => Promise.resolve(slicer.dispose()),
+  };
 }

@@ -1,15 +1,24 @@
 // `npm run bench`: steps/s of our WGSL engine, onnxruntime-web's WebGPU and wasm
 // backends, and our CPU engine, for Euler, Heun and RK4 on 64/128/256 grids; in Node
-// (our engines) and headless Chromium (all four). A script, not a test.
+// (our engines) and headless Chromium (all four). The CPU engine is timed in three
+// configurations (one thread, two threads, and the engine before issue 11), interleaved
+// in slices so that other load on the machine hits them alike. A script, not a test.
+//   --node-only, --browser-only, --cpu-only (only the CPU engine comparison),
+//   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 5)
 import { existsSync } from 'node:fs';
+import { cpus, loadavg } from 'node:os';
 import { resolve } from 'node:path';
 import { createServer } from 'vite';
 
 const root = resolve(import.meta.dirname, '..');
 const args = new Set(process.argv.slice(2));
-// --sizes=64,128 limits the grids (default 64, 128, 256).
-const sizesArg = process.argv.find((a) => a.startsWith('--sizes='));
-const sizes = sizesArg ? sizesArg.slice(8).split(',').map(Number) : [64, 128, 256];
+const option = (name, fallback) => {
+  const a = process.argv.find((x) => x.startsWith(`--${name}=`));
+  return a ? a.slice(name.length + 3) : fallback;
+};
+const sizes = option('sizes', '64,128,256').split(',').map(Number);
+const rounds = Number(option('rounds', '5'));
+const cpuOnly = args.has('--cpu-only');
 const modelDir = process.env.NCA_BENCH_MODEL ?? resolve(root, 'tests/fixtures/golden');
 const ICDS = ['/usr/share/vulkan/icd.d/lvp_icd.x86_64.json', '/usr/lib/chromium/vk_swiftshader_icd.json'];
 if (!process.env.VK_ICD_FILENAMES) {
@@ -19,24 +28,31 @@ if (!process.env.VK_ICD_FILENAMES) {
 
 const rows = [];
 const adapters = {};
+const log = (line) => process.stderr.write(`${line}\n`);
 const report = (row) => {
   rows.push(row);
-  process.stderr.write(`  ${row.env.padEnd(8)} ${row.engine.padEnd(42)} ${row.solver.padEnd(6)} ${String(row.size).padStart(4)}  ${row.stepsPerSecond.toFixed(2)} steps/s\n`);
+  log(`  ${row.env.padEnd(8)} ${row.engine.padEnd(52)} ${row.solver.padEnd(6)} ${String(row.size).padStart(4)}  ${row.stepsPerSecond.toFixed(2)} steps/s`);
 };
+const averages = () => loadavg().map((x) => x.toFixed(2));
+const load = () => `load average ${averages().join(' ')} on ${cpus().length} cores`;
+const loadBefore = load();
+const t0 = performance.now();
 
 const server = await createServer({ root, configFile: resolve(root, 'vite.config.ts'), logLevel: 'error', server: { host: '127.0.0.1', port: 0, strictPort: false, hmr: false } });
 try {
+  const measure = await server.ssrLoadModule('/bench/measure.ts');
   if (!args.has('--browser-only')) {
-    process.stderr.write(`node: ${modelDir}\n`);
+    log(`node: ${modelDir}`);
     const mod = await server.ssrLoadModule('/bench/node-bench.ts');
-    adapters.node = await mod.runNodeBench(modelDir, report, sizes);
+    adapters.node = await mod.runNodeBench(modelDir, report, { sizes, rounds, cpuOnly, log });
   }
   if (!args.has('--node-only')) {
     await server.listen();
     const address = server.httpServer?.address();
     const port = typeof address === 'object' && address ? address.port : 5173;
+    const configs = await server.ssrLoadModule('/bench/cpu-configs.ts');
     const { runBrowserBench } = await import('./browser-driver.mjs');
-    const result = await runBrowserBench(`http://127.0.0.1:${port}`, modelDir, root, report, sizes);
+    const result = await runBrowserBench({ origin: `http://127.0.0.1:${port}`, modelDir, root, report, log, sizes, rounds, cpuOnly, measure, configs });
     adapters.chromium = result.adapter;
   }
 } finally {
@@ -67,6 +83,23 @@ function printTable(rows, adapters) {
   for (const l of lines) console.log(row(l));
   const notes = [...new Set(rows.filter((r) => r.note).map((r) => `${r.engine}: ${r.note}`))];
   for (const n of notes) console.log(`  note: ${n}`);
+  console.log(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
+  console.log('  CPU engine rows: the median of interleaved slices; ratios to the engine before #11, same run:');
+  const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('before #11'));
+  for (const env of ['node', 'chromium']) {
+    for (const b of before(env)) {
+      const now = rows.filter((r) => r.env === env && r.engine.startsWith('ours: CPU engine (') && r.size === b.size && r.solver === b.solver);
+      const parts = now.map((r) => `${r.engine.replace(/^ours: CPU engine \(ORT wasm build, /, '').replace(/\)$/, '')} ${(r.stepsPerSecond / b.stepsPerSecond).toFixed(2)}x`);
+      if (parts.length) console.log(`    ${env} ${b.solver}@${b.size}: ${parts.join(', ')}`);
+    }
+  }
+  // Issue 11's reference figures (steps/s at 128 px before it, chromium): a fixed yardstick,
+  // fair only on the machine and load they were measured under.
+  const REFERENCE = { euler: 67, rk4: 16 };
+  for (const [solver, ref] of Object.entries(REFERENCE)) {
+    const now = rows.filter((r) => r.env === 'chromium' && r.engine.startsWith('ours: CPU engine (') && r.size === 128 && r.solver === solver);
+    for (const r of now) console.log(`  chromium ${solver}@128 vs issue 11's ${ref} steps/s: ${r.engine.replace(/^ours: /, '')} ${(r.stepsPerSecond / ref).toFixed(2)}x`);
+  }
   for (const size of sizes) {
     for (const solver of ['euler', 'heun', 'rk4']) {
       const ours = rows.find((r) => r.env === 'chromium' && r.engine.startsWith('ours: WGSL') && r.size === size && r.solver === solver);
