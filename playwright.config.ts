@@ -5,7 +5,9 @@ import { CHROMIUM_PATH, COMMON_FLAGS, SWIFTSHADER_WEBGPU_FLAGS } from './scripts
 // Debian's headless Chromium (flags: scripts/chromium-flags.mjs). Run through
 // scripts/test-e2e.sh, which builds the widget and picks two free ports: E2E_PORT for the
 // demo on vite's dev server, E2E_STATIC_PORT for a plain static file server (Python's
-// http.server) that serves the widget pages as any host page would be served.
+// http.server, tests/e2e/static-server.py) that serves the widget pages as any host page
+// would be served. Both send COOP/COEP, so their pages are cross-origin isolated and the
+// CPU engine runs threaded (tests/e2e/cpu-threads.spec.ts also checks a page without them).
 const port = Number(process.env['E2E_PORT'] ?? 4173);
 const staticPort = Number(process.env['E2E_STATIC_PORT'] ?? 4174);
 const baseURL = `http://127.0.0.1:${port}`;
@@ -41,7 +43,7 @@ export default defineConfig({
       stderr: 'pipe',
     },
     {
-      command: `python3 -m http.server ${staticPort} --bind 127.0.0.1`,
+      command: `python3 tests/e2e/static-server.py ${staticPort}`,
       url: `http://127.0.0.1:${staticPort}/examples/two-widgets.html`,
       reuseExistingServer: false,
       timeout: 30_000,
