@@ -7,6 +7,14 @@ Divergence criterion. A run is *diverged* as soon as its state holds a non-finit
 discretisation grows geometrically once it leaves that range, so a bound 10x the trained range
 separates the two with a wide margin and catches a blow-up long before float32 overflows.
 A diverged run has no score (NaN) and `diverged = true`; it is never reported as a large loss.
+
+Adaptive test solvers (bs3, dopri5: solvers.EMBEDDED_PAIRS) approximate the exact flow of the
+learned PDE to a tolerance (rtol, atol) instead of taking a fixed dt; the protocol's dt axis does
+not apply to them (one point per solver, rows with dt = None). Everything else is as for the
+fixed-step solvers: the same horizon in time units, the loss sampled at the same times (every
+run lands exactly on each sample time and on the horizon), the same divergence criterion,
+checked after every accepted step. Each row also records the steps accepted and rejected and the
+median, smallest and largest accepted dt (run_points_adaptive).
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import numbers
 import os
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -27,7 +36,7 @@ from .images import load_target, save_rgb
 from .loss import TextureLoss
 from .model import NoiseNCA, check_finite_weights, check_noise_level, to_display_rgb, to_rgb
 from .device import resolve_device
-from .solvers import get_tableau
+from .solvers import AdaptiveIntegrator, Controller, StepSizeTooSmall, check_test_solver, get_pair, get_tableau, is_adaptive
 from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
 from .vgg import VGGFeatures
@@ -46,8 +55,12 @@ class EvalConfig:
     models: list[str] = field(default_factory=list)  # model folders, model.json files or checkpoints
     textures_dir: str = ""  # where the target images named in the models' metadata are
     out: str = "runs/eval"  # results.csv / results.json / images/ go here
-    solvers: tuple[str, ...] = ("euler", "heun", "rk4")  # test solvers
-    dts: tuple[float, ...] = (1.0, 0.5, 0.1)  # test step sizes
+    solvers: tuple[str, ...] = ("euler", "heun", "rk4")  # test solvers: fixed-step ones, and the adaptive bs3 and dopri5
+    dts: tuple[float, ...] = (1.0, 0.5, 0.1)  # test step sizes of the fixed-step solvers
+    rtol: float = 1e-3  # relative tolerance of the adaptive test solvers (bs3, dopri5)
+    atol: float = 1e-6  # absolute tolerance of the adaptive test solvers
+    dt_min: float = 1e-4  # adaptive solvers: a rejected step that would retry below this dt is an error
+    dt_max: float = 10.0  # adaptive solvers: the largest step
     horizon: float = 1000.0  # time units simulated (steps = horizon / dt)
     window: float = 300.0  # the score averages the loss over the last `window` time units
     loss_every: float = 10.0  # time units between loss samples inside the window
@@ -71,12 +84,45 @@ class PointResult:
     diverged_time: list[float | None]  # per run, time of divergence
     max_abs: list[float]  # per run, largest |s| seen
     final_rgb: torch.Tensor  # [3, H, W] of run 0 at the end
+    steps: list[dict] | None = None  # adaptive solvers, per run: accepted, rejected, dt_median, dt_min, dt_max
+
+
+# The tightest rtol the evaluation accepts: states are float32 (about 6e-8 relative rounding per
+# operation), so a tighter tolerance would be met by rounding noise, or never.
+MIN_RTOL = 1e-6
+
+
+def check_solver_settings(cfg: EvalConfig) -> None:
+    """The test solvers and the adaptive solvers' settings (also checked by nca-study before it trains)."""
+    if not cfg.solvers:
+        raise ValueError("no test solvers")
+    for s in cfg.solvers:
+        check_test_solver(s)
+    for name in ("rtol", "atol", "dt_min", "dt_max"):
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive finite number, got {v}")
+    if not MIN_RTOL <= cfg.rtol < 1:
+        raise ValueError(f"--rtol must be in [{MIN_RTOL:g}, 1) (float32 states cannot meet a tighter one), got {cfg.rtol}")
+    if not cfg.dt_min < cfg.dt_max:
+        raise ValueError(f"--dt-min must be below --dt-max, got {cfg.dt_min} and {cfg.dt_max}")
+    if any(is_adaptive(s) for s in cfg.solvers) and math.isfinite(cfg.window) and cfg.loss_every > 0 and cfg.window / cfg.loss_every > MAX_STEPS:
+        raise ValueError(f"window / loss_every = {cfg.window / cfg.loss_every:g} loss samples; at most {MAX_STEPS}")
+
+
+def controller(cfg: EvalConfig) -> Controller:
+    """The adaptive solvers' step-size controller (solvers.Controller: safety 0.9, factors 0.2-10)."""
+    return Controller(rtol=cfg.rtol, atol=cfg.atol, dt_min=cfg.dt_min, dt_max=cfg.dt_max)
+
+
+def eval_points(cfg: EvalConfig) -> list[tuple[str, float | None]]:
+    """(test solver, dt) of every point: one per dt for a fixed-step solver, one (dt None) for an adaptive one."""
+    return [(s, None) if is_adaptive(s) else (s, d) for s in cfg.solvers for d in ([None] if is_adaptive(s) else cfg.dts)]
 
 
 def check_config(cfg: EvalConfig) -> None:
     """Refuse bad settings before any work: bad input must never be reported as divergence."""
-    for s in cfg.solvers:
-        get_tableau(s)
+    check_solver_settings(cfg)
     if not cfg.models:
         raise ValueError("no models to evaluate")
     if not (math.isfinite(cfg.divergence_bound) and cfg.divergence_bound > 0):
@@ -92,7 +138,7 @@ def check_config(cfg: EvalConfig) -> None:
         raise ValueError(f"every dt must be positive and finite, got {cfg.dts}")
     if not (math.isfinite(cfg.horizon) and 0 < cfg.window <= cfg.horizon):
         raise ValueError(f"need 0 < window <= horizon, both finite, got window {cfg.window}, horizon {cfg.horizon}")
-    if (steps := cfg.horizon / min(cfg.dts)) > MAX_STEPS:
+    if not all(is_adaptive(s) for s in cfg.solvers) and (steps := cfg.horizon / min(cfg.dts)) > MAX_STEPS:
         raise ValueError(f"horizon / dt = {steps:g} steps; at most {MAX_STEPS} per point")
     if not (math.isfinite(cfg.loss_every) and cfg.loss_every > 0):
         raise ValueError(f"loss_every must be positive and finite, got {cfg.loss_every}")
@@ -108,11 +154,14 @@ def check_config(cfg: EvalConfig) -> None:
 
 
 @torch.no_grad()
-def run_points(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, dt: float, cfg: EvalConfig) -> list[PointResult]:
+def run_points(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, dt: float | None, cfg: EvalConfig) -> list[PointResult]:
     """One (test solver, dt) point for K models at once: cfg.runs runs of each, one batched
     rollout ([K*runs, C, H, W], model-major), each model scored against its own target with its
     own generator, so every model's result is the one it gets evaluated alone. A model whose
-    runs have all diverged leaves the batch (alone, its rollout would stop there)."""
+    runs have all diverged leaves the batch (alone, its rollout would stop there).
+    An adaptive solver (dt ignored) goes to run_points_adaptive."""
+    if is_adaptive(solver):
+        return run_points_adaptive(stack, loss_fns, solver, cfg)
     tableau = get_tableau(solver)
     k_models, runs = len(stack), cfg.runs
     steps = max(1, round(cfg.horizon / dt))
@@ -159,6 +208,86 @@ def run_points(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, dt: 
     times = [[s * dt if s > 0 else None for s in row] for row in diverged_step.tolist()]
     peaks = max_abs.cpu().tolist()
     return [PointResult(scores[k].tolist(), times[k], peaks[k], rgb[k].contiguous()) for k in range(k_models)]
+
+
+def sample_times(cfg: EvalConfig) -> list[float]:
+    """The times the loss is sampled at under an adaptive solver: every loss_every time units
+    after horizon - window, up to the horizon (the fixed-step points' sample times at dt = 1)."""
+    start, out, j = cfg.horizon - cfg.window, [], 1
+    while (t := start + j * cfg.loss_every) <= cfg.horizon * (1 + 1e-12):
+        out.append(min(t, cfg.horizon))
+        j += 1
+    return out
+
+
+@torch.no_grad()
+def run_points_adaptive(stack: ModelStack, loss_fns: list[TextureLoss], solver: str, cfg: EvalConfig) -> list[PointResult]:
+    """An adaptive test solver's point for K models at once, cfg.runs runs each.
+
+    Batching: one step size per step for a whole grid (solvers.error_norm) means one dt per
+    model-run. The K x runs states still lie in one batch, but each model-run is its own group of
+    the AdaptiveIntegrator, with its own time, dt, error norm and step counts, and each step
+    evaluates the field of only the groups that move, as a stack with one entry per model-run
+    (ModelStack of the runs' models), so a group's trajectory never depends on the others and a
+    model-run costs the same field evaluations batched or alone. Why not each point unbatched:
+    the batch keeps the one-VGG-pass scoring and the GPU's occupancy of the fixed-step path.
+    Every group lands exactly on each loss sample time; the loss is sampled when all groups are
+    there, for every model at once with its own generator, as in run_points. So the results
+    equal the one-model-at-a-time evaluation (tests/test_adaptive.py checks it).
+    A run diverges (checked after every accepted step) as under the fixed-step solvers; it then
+    stops, parked at zero. A run whose step size would fall below cfg.dt_min is an error.
+    """
+    pair, ctrl = get_pair(solver), controller(cfg)
+    k_models, runs = len(stack), cfg.runs
+    x = torch.cat([m.seed(cfg.seed, runs, cfg.size, cfg.size) for m in stack.models]).contiguous(memory_format=torch.channels_last)
+    dev = x.device
+    per_group = [m for m in stack.models for _ in range(runs)]
+
+    def field_for(groups: list[int]):
+        sub = ModelStack([per_group[g] for g in groups], stack.field_impl)
+        return lambda _t, y: sub.field(y)
+
+    try:
+        integ = AdaptiveIntegrator(field_for, x, pair, ctrl)
+        n = len(per_group)
+        alive = torch.ones(n, dtype=torch.bool)
+        diverged_time: list[float | None] = [None] * n
+        max_abs = torch.zeros(n, dtype=torch.float64)
+        totals, counts = torch.zeros(k_models, runs, device=dev), 0
+        gens = [torch.Generator().manual_seed(cfg.seed) for _ in range(k_models)]
+        samples = sample_times(cfg)
+        for t_stop in samples if samples and samples[-1] == cfg.horizon else [*samples, cfg.horizon]:
+            while (att := integ.attempt(t_stop)) is not None:
+                acc = att.groups[att.accepted]
+                if len(acc):
+                    peak = integ.y[acc.to(dev)].abs().amax(dim=(1, 2, 3)).double().cpu()
+                    bad = ~(peak <= cfg.divergence_bound)  # ~(<=) also catches NaN
+                    for g in acc[bad].tolist():
+                        diverged_time[g] = float(integ.t[g])
+                    if bad.any():
+                        gone = acc[bad]
+                        alive[gone] = False
+                        integ.active[gone] = False
+                        integ.y[gone.to(dev)] = 0.0  # parked, as in run_points, so no inf/NaN reaches the loss
+                    ok = acc[~bad]
+                    max_abs[ok] = torch.maximum(max_abs[ok], peak[~bad])
+                if ((integ.accepted + integ.rejected > MAX_STEPS) & integ.active).any():
+                    raise ValueError(f"{solver}: more than {MAX_STEPS} steps in one run; loosen --rtol/--atol or raise --dt-min")
+            if t_stop in samples or not samples:
+                totals += _scores(integ.y, alive.view(k_models, runs).to(dev), loss_fns, gens, runs)
+                counts += 1
+    except StepSizeTooSmall as e:
+        raise StepSizeTooSmall(f"model {e.group // runs} of the batch, run {e.group % runs}: {e}", e.group, e.t) from None
+    alive_km = alive.view(k_models, runs).to(dev)
+    scores = torch.where(alive_km, totals / max(counts, 1), torch.full_like(totals, float("nan"))).cpu()
+    out = []
+    for k in range(k_models):
+        groups = range(k * runs, (k + 1) * runs)
+        out.append(PointResult(
+            scores[k].tolist(), [diverged_time[g] for g in groups], [float(max_abs[g]) for g in groups],
+            to_display_rgb(integ.y[k * runs : k * runs + 1])[0].cpu().contiguous(), [integ.dt_stats(g) for g in groups],
+        ))  # fmt: skip
+    return out
 
 
 def _scores(x: torch.Tensor, alive: torch.Tensor, loss_fns: list[TextureLoss], gens: list[torch.Generator], runs: int) -> torch.Tensor:
@@ -211,9 +340,16 @@ class _Loaded:
     key: dict  # cache_key(...): what the cached results must match
 
 
+ADAPTIVE_SETTINGS = ("rtol", "atol", "dt_min", "dt_max")
+
+
 def _cache_settings(cfg: EvalConfig, device: torch.device) -> dict:
-    """Every setting that can change a result (the batching and the field's implementation cannot)."""
+    """Every setting that can change a result (the batching and the field's implementation cannot).
+    The adaptive solvers' settings count only where an adaptive solver is evaluated, so the cached
+    results of fixed-step evaluations stay valid."""
     skip = ("models", "out", "progress", "batch_cells", "field_impl", "device")
+    if not any(is_adaptive(s) for s in cfg.solvers):
+        skip += ADAPTIVE_SETTINGS
     return {**{k: v for k, v in asdict(cfg).items() if k not in skip}, "device": device.type}
 
 
@@ -294,21 +430,25 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
         check_finite_weights(model, model_path)  # load_any_model refuses them too; a result must never depend on that
         target = resolve_target(meta, cfg, model_path)
         key = cache_key(model, meta, target)
-        cached = _cached_rows(partial, settings, key, len(cfg.solvers) * len(cfg.dts) * cfg.runs)
+        cached = _cached_rows(partial, settings, key, len(eval_points(cfg)) * cfg.runs)
         if cached is not None:
             done[model_path] = cached
         else:
             todo.append(_Loaded(model_path, label, model.eval(), meta, target, partial, key))
     vgg = VGGFeatures().to(device) if todo else None
-    points = [(s, d) for s in cfg.solvers for d in cfg.dts]
+    points = eval_points(cfg)
     for batch in _batches(todo, cfg):
         loss_fns = [TextureLoss(load_target(it.target_path, cfg.size).to(device), it.meta.get("loss") or "ot", vgg=vgg) for it in batch]
         stack = ModelStack([it.model for it in batch], cfg.field_impl)
         batch_rows: list[list[dict]] = [[] for _ in batch]
         desc = batch[0].label if len(batch) == 1 else f"{len(batch)} models"
         for solver, dt in tqdm(points, desc=desc, disable=not cfg.progress):
-            for it, res, model_rows in zip(batch, run_points(stack, loss_fns, solver, dt, cfg), batch_rows):
-                save_rgb(res.final_rgb, out / "images" / f"{it.label}__{solver}__dt{dt:g}.png")
+            try:
+                results = run_points(stack, loss_fns, solver, dt, cfg)
+            except StepSizeTooSmall as e:
+                raise ValueError(f"{', '.join(it.label for it in batch)}: {e}") from None
+            for it, res, model_rows in zip(batch, results, batch_rows):
+                save_rgb(res.final_rgb, out / "images" / (f"{it.label}__{solver}.png" if dt is None else f"{it.label}__{solver}__dt{dt:g}.png"))
                 model_rows += _point_rows(it, solver, dt, res, cfg)
         for it, model_rows in zip(batch, batch_rows):
             _write_atomic(it.partial, json.dumps({"settings": settings, "key": it.key, "rows": model_rows}))
@@ -337,7 +477,32 @@ def _write_atomic(path: Path, text: str) -> None:
         raise
 
 
-def _point_rows(it: _Loaded, solver: str, dt: float, res: PointResult, cfg: EvalConfig) -> list[dict]:
+def _point_rows(it: _Loaded, solver: str, dt: float | None, res: PointResult, cfg: EvalConfig) -> list[dict]:
+    if dt is None:  # an adaptive solver: steps = accepted steps, and the step-size record
+        return [
+            {
+                "model": it.label,
+                "texture": it.target_path.stem,
+                "train_solver": it.meta.get("solver"),
+                "train_dt": it.meta.get("dt"),
+                "test_solver": solver,
+                "dt": None,
+                "run": r,
+                "seed": cfg.seed + r,
+                "steps": st["accepted"],
+                "diverged": res.diverged_time[r] is not None,
+                "diverged_time": res.diverged_time[r],
+                "score": None if math.isnan(res.scores[r]) else res.scores[r],
+                "max_abs": res.max_abs[r],
+                "rtol": cfg.rtol,
+                "atol": cfg.atol,
+                "rejected_steps": st["rejected"],
+                "dt_median": st["dt_median"],
+                "dt_min": st["dt_min"],
+                "dt_max": st["dt_max"],
+            }
+            for r, st in enumerate(res.steps or [])
+        ]
     return [
         {
             "model": it.label,
@@ -359,6 +524,9 @@ def _point_rows(it: _Loaded, solver: str, dt: float, res: PointResult, cfg: Eval
 
 
 RESULT_COLUMNS = ["model", "texture", "train_solver", "train_dt", "test_solver", "dt", "run", "seed", "steps", "diverged", "diverged_time", "score", "max_abs"]
+# The rows of adaptive solvers also carry these (dt is None there; steps counts the accepted steps);
+# results.csv has these columns only when some row does.
+ADAPTIVE_COLUMNS = ["rtol", "atol", "rejected_steps", "dt_median", "dt_min", "dt_max"]
 
 
 def write_results(rows: list[dict], out: Path) -> None:
@@ -366,11 +534,12 @@ def write_results(rows: list[dict], out: Path) -> None:
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(rows, indent=0))
+    columns = RESULT_COLUMNS + (ADAPTIVE_COLUMNS if any("dt_median" in r for r in rows) else [])
     with open(out / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=RESULT_COLUMNS)
+        w = csv.DictWriter(f, fieldnames=columns)
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if r[k] is None else r[k]) for k in RESULT_COLUMNS})
+            w.writerow({k: ("" if r.get(k) is None else r[k]) for k in columns})
 
 
 def read_results(path: str | Path) -> list[dict]:
