@@ -13,12 +13,12 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .evaluate import EvalConfig, check_config, read_results, write_results
+from .evaluate import EvalConfig, check_config, check_solver_settings, read_results, write_results
 from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
-from .study_tables import aggregate, axes, convergence_table, loss_table, to_markdown, wilcoxon_tables
+from .study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, exact_keys, loss_table, to_markdown, wilcoxon_tables
 from .train import TrainConfig
 
 PAPER_TEXTURES = (
@@ -121,10 +121,13 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
 
 
 def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) -> dict[str, list[dict]]:
-    """Tables as Markdown (tables.md) and one CSV each, plus the figures."""
-    points = aggregate(rows)
+    """Tables as Markdown (tables.md) and one CSV each, plus the figures. Rows of adaptive test
+    solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table."""
+    points, exact = aggregate(rows), aggregate_exact(rows)
     ax = axes(points)
-    tables = {"table2_convergence": convergence_table(points, ax), "table3_loss": loss_table(points, ax), **wilcoxon_tables(points, ax)}
+    tables = {"table2_convergence": convergence_table(points, ax, exact), "table3_loss": loss_table(points, ax, exact), **wilcoxon_tables(points, ax)}
+    if exact:
+        tables["exact_flow"] = exact_flow_table(exact)
     out.mkdir(parents=True, exist_ok=True)
     titles = {
         "table2_convergence": "Table II: convergence ratio (share of textures with no diverged run)",
@@ -132,10 +135,17 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) ->
         "table4_train_solvers": "Table IV: training solvers compared (paired over textures, fixed test solver and dt)",
         "table5_test_solvers": "Table V: test solvers compared (paired over textures, fixed training solver and dt)",
         "table6_step_sizes": "Table VI: step sizes compared (paired over textures, fixed train-test pair)",
+        "exact_flow": "The exact flow: adaptive test solvers per training solver (convergence ratio, loss, the dt the controller settled on)",
     }
-    md = [f"# Study results\n\n{len(ax.textures)} textures: {', '.join(ax.textures)}.\n"
+    textures = sorted(set(ax.textures) | {k[0] for k in exact})
+    md = [f"# Study results\n\n{len(textures)} textures: {', '.join(textures)}.\n"
           "Wilcoxon: two-sided signed-rank test of A vs B; `median_diff` = median of A - B; "
           "`A lower` means A had the lower (better) loss.\n"]
+    if exact:
+        md.append("Exact flow: the adaptive test solvers (bs3, dopri5) at their tolerances, the horizon and loss window of "
+                  "the fixed-step points. `exact SOLVER` columns of Tables II and III hold the row's training solver's "
+                  "value; `dt median` is the median over converged runs of each run's median accepted dt, `dt min` / "
+                  "`dt max` the extremes of their accepted dts (steps cut to land on a loss sample time left out).\n")
     for name, rows_ in tables.items():
         md.append(f"## {titles[name]}\n\n{to_markdown(rows_)}")
         with open(out / f"{name}.csv", "w", newline="") as f:
@@ -144,10 +154,11 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) ->
                 w.writeheader()
                 w.writerows(rows_)
     (out / "tables.md").write_text("\n".join(md))
-    plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
+    if points:
+        plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
     if images_dir is not None and images_dir.exists():
         models = sorted({r["model"] for r in rows})
-        texture_grid(images_dir, models, ax.test, ax.dts, out / "textures.png")
+        texture_grid(images_dir, models, ax.test, ax.dts, out / "textures.png", list(dict.fromkeys(k[0] for k in exact_keys(exact))))
     return tables
 
 
@@ -158,6 +169,7 @@ def run_study(preset_name: str, textures_dir: Path, out: Path, progress: bool = 
         raise ValueError(f"unknown preset {preset_name!r}; choose one of {', '.join(PRESETS)}") from None
     if overrides:
         preset = replace(preset, **overrides)
+    check_solver_settings(preset.eval)  # before any training
     ex = ex or Execution()
     timings = {}
     t0 = time.perf_counter()

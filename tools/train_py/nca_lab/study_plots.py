@@ -43,20 +43,22 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
     plt.close(fig)
 
 
-def texture_grid(images_dir: Path, models: list[str], solvers: list[str], dts: list[float], path: Path) -> None:
-    """Rows = models, columns = (test solver, dt): the final state of run 0."""
-    cols = [(s, d) for s in solvers for d in dts]
+def texture_grid(images_dir: Path, models: list[str], solvers: list[str], dts: list[float], path: Path, adaptive: list[str] = ()) -> None:
+    """Rows = models, columns = (test solver, dt), then the adaptive test solvers: the final state of run 0."""
+    cols = [(s, d) for s in solvers for d in dts] + [(s, None) for s in adaptive]
+    if not models or not cols:
+        return
     fig, grid = plt.subplots(len(models), len(cols), figsize=(1.3 * len(cols), 1.4 * len(models)), squeeze=False)
     for i, m in enumerate(models):
         for j, (s, d) in enumerate(cols):
             panel = grid[i][j]
-            f = images_dir / f"{m}__{s}__dt{d:g}.png"
+            f = images_dir / (f"{m}__{s}.png" if d is None else f"{m}__{s}__dt{d:g}.png")
             if f.exists():
                 panel.imshow(np.asarray(Image.open(f)))
             panel.set_xticks([])
             panel.set_yticks([])
             if i == 0:
-                panel.set_title(f"{s}\ndt={d:g}", fontsize=7)
+                panel.set_title(f"{s}\nexact" if d is None else f"{s}\ndt={d:g}", fontsize=7)
             if j == 0:
                 panel.set_ylabel(m, fontsize=6, rotation=0, ha="right", va="center")
     fig.tight_layout()

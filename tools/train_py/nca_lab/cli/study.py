@@ -2,7 +2,10 @@
 from any given set of models (--models); or the tables alone from existing nca-eval results.
 
 Jobs (training groups, evaluation chunks) run here in order by default, in local worker
-processes with --workers N, or on Dask with --scheduler local|ADDRESS."""
+processes with --workers N, or on Dask with --scheduler local|ADDRESS.
+
+--test-solvers replaces the preset's test solvers; the adaptive ones (bs3, dopri5) test the
+exact flow at --rtol / --atol and add the exact-flow columns and table."""
 
 from __future__ import annotations
 
@@ -11,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..device import DEVICES
+from ..evaluate import check_solver_settings
 from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
 from .common import Parser, check_output_dir, run_cli
 
@@ -26,6 +30,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--solver-pattern", default=None, help="with --models: imports' training solver from their file names, e.g. '{solver}_{index}'")
     p.add_argument("--noise-level", type=float, default=None, help="with --models: seed noise level of imports that do not record one")
     p.add_argument("--texture", default=None, help="with --models: target of imports whose metadata names none")
+    p.add_argument("--test-solvers", nargs="+", default=None, metavar="SOLVER",
+                   help="test solvers instead of the preset's (euler heun rk4): fixed-step ones and the adaptive bs3, dopri5")
+    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive test solvers (default: 1e-3)")
+    p.add_argument("--atol", type=float, default=None, help="absolute tolerance of the adaptive test solvers (default: 1e-6)")
     p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda (default: auto)")
     p.add_argument("--scheduler", default=None, help="run the jobs on Dask: 'local' (a LocalCluster) or a scheduler address (tcp://host:8786)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes, or LocalCluster workers (default: 1)")
@@ -41,16 +49,21 @@ def _main() -> None:
         raise ValueError("--workers must be at least 1, --train-group and --eval-chunk at least 0")
     out = check_output_dir(args.out or f"runs/study-{args.preset}", "--out")
     ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device)
+    template = PRESETS[args.preset].eval
+    solver_flags = {"solvers": tuple(args.test_solvers) if args.test_solvers else None, "rtol": args.rtol, "atol": args.atol}
+    template = replace(template, **{k: v for k, v in solver_flags.items() if v is not None})
+    check_solver_settings(template)  # before any training
     if args.from_eval:
         tables_from_results(args.from_eval, out)
     elif args.models:
         ecfg = replace(
-            PRESETS[args.preset].eval, textures_dir=args.textures_dir, progress=not args.no_progress, train_solver=args.train_solver,
+            template, textures_dir=args.textures_dir, progress=not args.no_progress, train_solver=args.train_solver,
             solver_pattern=args.solver_pattern, noise_level=args.noise_level, texture=args.texture,
         )
         study_models(args.models, ecfg, out, ex)
     else:
-        res = run_study(args.preset, Path(args.textures_dir), out, progress=not args.no_progress, ex=ex)
+        overrides = {"eval": template} if template != PRESETS[args.preset].eval else None
+        res = run_study(args.preset, Path(args.textures_dir), out, progress=not args.no_progress, overrides=overrides, ex=ex)
         t = res["timings"]
         print(f"train {t['train_seconds']:.0f} s, eval {t['eval_seconds']:.0f} s, total {t['total_seconds']:.0f} s")
     print((out / "tables.md").read_text())
