@@ -1,11 +1,14 @@
 """Golden fixtures for the TypeScript engines (tests/fixtures/README.md): the constants contract,
 the tableaux, noise test vectors, and PyTorch states after k steps of every solver at several dt
 and grid spacings, for the default Laplacian split (golden/) and, at dx != dy where it differs,
-the noise-nca one."""
+the noise-nca one. The adaptive solvers apart (adaptive.json: the embedded pairs and the
+controller; golden-adaptive/: a shipped model grown by bs3 and dopri5 for a few accepted steps,
+with every attempt's dt and error norm), so the fixed-step files stay as they are."""
 
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +18,7 @@ from .evaluate import DEFAULT_DIVERGENCE_BOUND
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, MODEL_LIMITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
 from .noise import pcg_hash, seeded_state_numpy
-from .solvers import TABLEAUX
+from .solvers import EMBEDDED_PAIRS, LAND_STRETCH, TABLEAUX, AdaptiveIntegrator, Controller
 
 GOLDEN_HEIGHT, GOLDEN_WIDTH = 24, 32  # not square, so a transposed index shows
 GOLDEN_SEED = 7
@@ -30,6 +33,85 @@ GOLDEN_SETS = {
     "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC),
     "golden-noise-nca": ("noise-nca", ANISOTROPIC),
 }
+
+
+# The adaptive golden rollout: a shipped model (tracked in git), copied into golden-adaptive/ so the
+# fixture stands alone; grown on the golden grid from the golden seed for ADAPTIVE_ACCEPTED accepted steps.
+ADAPTIVE_MODEL = Path(__file__).resolve().parents[3] / "public" / "models" / "bubbly_0101-rk4"
+ADAPTIVE_ACCEPTED = 8
+# (solver, rtol, atol, first dt): None lets the controller choose the first step (initial_dt); the
+# forced 2.0 is too large, so that case starts with rejected steps.
+ADAPTIVE_CASES = [("bs3", 1e-3, 1e-6, None), ("dopri5", 1e-3, 1e-6, None), ("dopri5", 1e-4, 1e-6, 2.0)]
+
+
+def adaptive_constants() -> dict:
+    """adaptive.json: the embedded pairs (exact rationals rounded to float64) and the controller."""
+    c = Controller()
+    return {
+        "version": 1,
+        "pairs": {name: p.to_json() for name, p in EMBEDDED_PAIRS.items()},
+        "controller": {
+            "norm": "rms",  # sqrt(mean over cells and channels of (error / (atol + rtol * max(|y0|, |y1|)))^2), accept <= 1
+            "safety": c.safety, "fac_min": c.fac_min, "fac_max": c.fac_max, "beta": c.beta,
+            "rtol": c.rtol, "atol": c.atol, "dt_min": c.dt_min, "dt_max": c.dt_max, "land_stretch": LAND_STRETCH,
+        },
+    }  # fmt: skip
+
+
+def adaptive_cases(model: NoiseNCA, initial: torch.Tensor) -> list[dict]:
+    """Every case's attempts, grouped by accepted step: [{t, dt, error, rejected: [{dt, error}], mean, abs_mean}],
+    the first dt, the field evaluations, and the state after the last accepted step."""
+    cases = []
+    for solver, rtol, atol, first in ADAPTIVE_CASES:
+        ctrl = Controller(rtol=rtol, atol=atol)
+        with torch.no_grad():
+            integ = AdaptiveIntegrator(lambda _g: (lambda _t, y: model.field(y)), initial, EMBEDDED_PAIRS[solver], ctrl, first_dt=first)
+            first_dt = float(integ.dt[0])
+            steps, rejected = [], []
+            while int(integ.accepted[0]) < ADAPTIVE_ACCEPTED:
+                a = integ.attempt()
+                entry = {"dt": float(a.dt[0]), "error": float(a.error[0])}
+                if not bool(a.accepted[0]):
+                    rejected.append(entry)
+                    continue
+                y = integ.y.double()
+                steps.append({"t": float(integ.t[0]), **entry, "rejected": rejected, "mean": float(y.mean()), "abs_mean": float(y.abs().mean())})
+                rejected = []
+        cases.append({
+            "solver": solver, "rtol": rtol, "atol": atol, "first_dt": first_dt, "first_dt_given": first is not None,
+            "steps": steps, "evaluations": integ.evaluations, "state": encode_f32(integ.y[0].contiguous()),
+        })  # fmt: skip
+    return cases
+
+
+def write_adaptive_fixtures(out: str | Path, source: Path = ADAPTIVE_MODEL) -> list[Path]:
+    """adaptive.json and golden-adaptive/ (model.json and field.onnx copied from source, golden.json)."""
+    from .checkpoint_import import load_any_model
+
+    out = Path(out)
+    folder = out / "golden-adaptive"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = [_write(out / "adaptive.json", adaptive_constants())]
+    for name in ("model.json", "field.onnx"):
+        if (source / name).resolve() != (folder / name).resolve():
+            shutil.copyfile(source / name, folder / name)
+        written.append(folder / name)
+    model, _ = load_any_model(str(folder / "model.json"), device="cpu")
+    model.eval()
+    initial = model.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
+    golden = {
+        "version": 1,
+        "model": "model.json",
+        "source": f"public/models/{source.name}",
+        "height": GOLDEN_HEIGHT,
+        "width": GOLDEN_WIDTH,
+        "seed": GOLDEN_SEED,
+        "noise_level": model.config.noise_level,
+        "initial": encode_f32(initial[0]),
+        "cases": adaptive_cases(model, initial),
+    }
+    written.insert(1, _write(folder / "golden.json", golden))
+    return written
 
 
 def constants() -> dict:
@@ -98,7 +180,7 @@ def write_fixtures(out: str | Path) -> list[Path]:
 
     for folder, (split, settings) in GOLDEN_SETS.items():
         written += _write_golden(out / folder, golden_model(split), settings)
-    return written
+    return written + write_adaptive_fixtures(out)
 
 
 def _write_golden(folder: Path, model: NoiseNCA, settings: list[tuple]) -> list[Path]:
