@@ -24,7 +24,7 @@ async function start(app: DemoApp): Promise<void> {
   } catch (e) {
     setStatus(
       app,
-      `No models to show: ${e instanceof Error ? e.message : String(e)}. The bundled models are written to public/models/ (see the README); any manifest can be given as ?manifest=URL.`,
+      `No models to show: ${e instanceof Error ? e.message : String(e)}. The bundled models are written to public/models/ (see the README); any manifest of this site can be given as ?manifest=PATH.`,
       'error',
     );
     document.body.dataset['ready'] = 'error';

@@ -81,6 +81,27 @@ test('missing and empty manifests show a clear message', async ({ page }) => {
   await expect(page.locator('#status')).toContainText('lists none yet');
 });
 
+test('hostile manifests are refused: another origin, a path leaving the folder', async ({ page }) => {
+  const requests: string[] = [];
+  page.on('request', (r) => requests.push(r.url()));
+  for (const manifest of ['https://evil.example/manifest.json', '%5C%5Cevil.example%5Cmanifest.json', '%20https://evil.example/m.json']) {
+    await page.goto(`/index.html?manifest=${manifest}`);
+    await expect(page.locator('body')).toHaveAttribute('data-ready', 'error');
+    await expect(page.locator('#status')).toContainText("is not on this page's origin");
+  }
+  expect(requests.filter((u) => !u.startsWith(new URL(page.url()).origin))).toEqual([]);
+  await page.route((url) => url.pathname.endsWith('/hostile-manifest.json'), (route) => route.fulfill({ json: { version: 1, models: [{ id: 'x', path: '..\\..\\evil/model.json' }] } }));
+  await page.goto('/index.html?manifest=/tests/e2e/fixtures/hostile-manifest.json');
+  await expect(page.locator('#status')).toContainText('models[0].path: must be a relative path');
+});
+
+test('thumbnails come through the capped fetch, as PNG blobs', async ({ page }) => {
+  await openDemo(page, CPU32);
+  const img = page.locator('.model-group img').first();
+  await expect(img).toHaveAttribute('src', /^blob:/);
+  await expect.poll(() => img.evaluate((e) => (e as HTMLImageElement).naturalWidth)).toBeGreaterThan(0);
+});
+
 test('model picker: one card per texture with its training solvers; an older manifest (no groups) still loads; picking one loads it', async ({ page }) => {
   await openDemo(page, CPU32);
   const cards = page.locator('.model-group');
