@@ -7,6 +7,8 @@ export interface Row {
   readonly size: number;
   readonly stepsPerSecond: number;
   readonly note?: string;
+  /** The interleaved comparison's slices (steps/s), in round order: its row is their median. */
+  readonly samples?: readonly number[];
 }
 
 /**
@@ -92,7 +94,7 @@ export async function interleave(runners: readonly SliceRunner[], options: Inter
         runners.forEach((r, i) => {
           const s = samples[i] as number[];
           options.log?.(`    ${r.env} ${r.engine} ${solver}@${size} slices: ${s.map((x) => x.toFixed(1)).join(' ')}`);
-          report({ env: r.env, engine: r.engine, solver, size, stepsPerSecond: median(s), ...(r.note ? { note: r.note } : {}) });
+          report({ env: r.env, engine: r.engine, solver, size, stepsPerSecond: median(s), samples: s, ...(r.note ? { note: r.note } : {}) });
         });
       } finally {
         for (const r of runners) await r.dispose();
@@ -101,7 +103,7 @@ export async function interleave(runners: readonly SliceRunner[], options: Inter
   }
 }
 
-/** Slice length of the interleaved CPU comparison. */
+/** Slice length of the interleaved CPU comparison: short, so that adjacent slices see the same load. */
 export function sliceMsFor(size: number): number {
-  return size >= 256 ? 900 : size >= 128 ? 500 : 350;
+  return size >= 256 ? 600 : size >= 128 ? 250 : 150;
 }

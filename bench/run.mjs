@@ -4,7 +4,7 @@
 // configurations (one thread, two threads, and the engine before issue 11), interleaved
 // in slices so that other load on the machine hits them alike. A script, not a test.
 //   --node-only, --browser-only, --cpu-only (only the CPU engine comparison),
-//   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 5)
+//   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 9)
 import { existsSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
 import { resolve } from 'node:path';
@@ -17,7 +17,7 @@ const option = (name, fallback) => {
   return a ? a.slice(name.length + 3) : fallback;
 };
 const sizes = option('sizes', '64,128,256').split(',').map(Number);
-const rounds = Number(option('rounds', '5'));
+const rounds = Number(option('rounds', '9'));
 const cpuOnly = args.has('--cpu-only');
 const modelDir = process.env.NCA_BENCH_MODEL ?? resolve(root, 'tests/fixtures/golden');
 const ICDS = ['/usr/share/vulkan/icd.d/lvp_icd.x86_64.json', '/usr/lib/chromium/vk_swiftshader_icd.json'];
@@ -84,13 +84,20 @@ function printTable(rows, adapters) {
   const notes = [...new Set(rows.filter((r) => r.note).map((r) => `${r.engine}: ${r.note}`))];
   for (const n of notes) console.log(`  note: ${n}`);
   console.log(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
-  console.log('  CPU engine rows: the median of interleaved slices; ratios to the engine before #11, same run:');
+  console.log('  CPU engine rows: the median of interleaved slices. Against the engine before #11, same run: the median');
+  console.log('  of the per-round ratios (adjacent slices, so under the same load; interquartile range), and the ratio of best slices:');
   const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('before #11'));
   for (const env of ['node', 'chromium']) {
     for (const b of before(env)) {
       const now = rows.filter((r) => r.env === env && r.engine.startsWith('ours: CPU engine (') && r.size === b.size && r.solver === b.solver);
-      const parts = now.map((r) => `${r.engine.replace(/^ours: CPU engine \(ORT wasm build, /, '').replace(/\)$/, '')} ${(r.stepsPerSecond / b.stepsPerSecond).toFixed(2)}x`);
-      if (parts.length) console.log(`    ${env} ${b.solver}@${b.size}: ${parts.join(', ')}`);
+      const parts = now.map((r) => {
+        const label = r.engine.replace(/^ours: CPU engine \(ORT wasm build, /, '').replace(/\)$/, '');
+        const ratios = (r.samples ?? []).map((x, i) => x / (b.samples?.[i] ?? Number.NaN)).sort((x, y) => x - y);
+        const q = (f) => ratios[Math.min(ratios.length - 1, Math.floor(f * ratios.length))];
+        const best = Math.max(...(r.samples ?? [r.stepsPerSecond])) / Math.max(...(b.samples ?? [b.stepsPerSecond]));
+        return `${label} ${q(0.5).toFixed(2)}x (${q(0.25).toFixed(2)}-${q(0.75).toFixed(2)}), best ${best.toFixed(2)}x`;
+      });
+      if (parts.length) console.log(`    ${env} ${b.solver}@${b.size}: ${parts.join('; ')}`);
     }
   }
   // Issue 11's reference figures (steps/s at 128 px before it, chromium): a fixed yardstick,

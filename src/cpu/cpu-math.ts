@@ -35,25 +35,29 @@ export function combineInto(target: Float32Array, base: Float32Array, dt: Float3
 }
 
 // In the unrolled loops `0 + c * k` keeps the reference's sum exactly, -0 included
-// (0 + -0 is +0), so every tableau gives the same bits through either path.
+// (0 + -0 is +0), so every tableau gives the same bits through either path. Each channel
+// plane is a run of subarrays indexed like dt, which V8 compiles to a steadier loop than
+// one flat index with a second index into dt.
 
 function combine1(target: Float32Array, base: Float32Array, dt: Float32Array, k0: Float32Array, c0: number, plane: number): void {
   for (let off = 0; off < base.length; off += plane) {
-    for (let p = 0; p < plane; p++) {
-      const i = off + p;
-      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number));
-    }
+    const end = off + plane;
+    const t = target.subarray(off, end);
+    const b = base.subarray(off, end);
+    const a0 = k0.subarray(off, end);
+    for (let p = 0; p < plane; p++) t[p] = (b[p] as number) + (dt[p] as number) * (0 + c0 * (a0[p] as number));
   }
 }
 
 function combine2(target: Float32Array, base: Float32Array, dt: Float32Array, k: readonly [Float32Array, Float32Array], c: readonly [number, number], plane: number): void {
-  const [k0, k1] = k;
   const [c0, c1] = c;
   for (let off = 0; off < base.length; off += plane) {
-    for (let p = 0; p < plane; p++) {
-      const i = off + p;
-      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number));
-    }
+    const end = off + plane;
+    const t = target.subarray(off, end);
+    const b = base.subarray(off, end);
+    const a0 = k[0].subarray(off, end);
+    const a1 = k[1].subarray(off, end);
+    for (let p = 0; p < plane; p++) t[p] = (b[p] as number) + (dt[p] as number) * (0 + c0 * (a0[p] as number) + c1 * (a1[p] as number));
   }
 }
 
@@ -65,13 +69,15 @@ function combine3(
   c: readonly [number, number, number],
   plane: number,
 ): void {
-  const [k0, k1, k2] = k;
   const [c0, c1, c2] = c;
   for (let off = 0; off < base.length; off += plane) {
-    for (let p = 0; p < plane; p++) {
-      const i = off + p;
-      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number) + c2 * (k2[i] as number));
-    }
+    const end = off + plane;
+    const t = target.subarray(off, end);
+    const b = base.subarray(off, end);
+    const a0 = k[0].subarray(off, end);
+    const a1 = k[1].subarray(off, end);
+    const a2 = k[2].subarray(off, end);
+    for (let p = 0; p < plane; p++) t[p] = (b[p] as number) + (dt[p] as number) * (0 + c0 * (a0[p] as number) + c1 * (a1[p] as number) + c2 * (a2[p] as number));
   }
 }
 
@@ -83,12 +89,17 @@ function combine4(
   c: readonly [number, number, number, number],
   plane: number,
 ): void {
-  const [k0, k1, k2, k3] = k;
   const [c0, c1, c2, c3] = c;
   for (let off = 0; off < base.length; off += plane) {
+    const end = off + plane;
+    const t = target.subarray(off, end);
+    const b = base.subarray(off, end);
+    const a0 = k[0].subarray(off, end);
+    const a1 = k[1].subarray(off, end);
+    const a2 = k[2].subarray(off, end);
+    const a3 = k[3].subarray(off, end);
     for (let p = 0; p < plane; p++) {
-      const i = off + p;
-      target[i] = (base[i] as number) + (dt[p] as number) * (0 + c0 * (k0[i] as number) + c1 * (k1[i] as number) + c2 * (k2[i] as number) + c3 * (k3[i] as number));
+      t[p] = (b[p] as number) + (dt[p] as number) * (0 + c0 * (a0[p] as number) + c1 * (a1[p] as number) + c2 * (a2[p] as number) + c3 * (a3[p] as number));
     }
   }
 }
