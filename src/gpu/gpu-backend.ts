@@ -17,8 +17,13 @@ import { DEFAULT_TUNABLES, getPipelines, type Tunables } from './pipelines.js';
 import { GpuResources } from './resources.js';
 import { channelQuads } from './shader-source.js';
 
-/** How long a failed read-back waits for device.lost before it is reported as it is. */
-const LOSS_GRACE_MS = 200;
+/**
+ * How long a failed read-back waits for device.lost before it is reported as it is.
+ * Chromium rejects a pending mapAsync inside destroy() but resolves device.lost later, from
+ * the GPU process: 200 ms was too short on a loaded machine (the e2e tests saw it). Only a
+ * read-back that fails for another reason pays this wait.
+ */
+const LOSS_GRACE_MS = 3000;
 
 const MAX_STAGES = Math.max(...Object.values(TABLEAUX).map((t) => t.b.length));
 
