@@ -54,12 +54,17 @@ export async function runBrowserBench(o) {
         env: 'chromium',
         engine: o.configs.CPU_CONFIG_ROWS[config],
         async prepare(size, solver) {
+          await page.bringToFront();
           const r = await page.evaluate(([s, v]) => window.cpuPage.prepare(s, v), [size, solver]);
           if (!said) o.log(`  chromium ${config}: cross-origin isolated ${isolated}, threads ${r.threads}`);
           said = true;
           return r.msPerStep;
         },
-        slice: (ms, chunk) => page.evaluate(([m, c]) => window.cpuPage.slice(m, c), [ms, chunk]),
+        // The page in front: Chromium may run a background page's renderer at a lower priority.
+        async slice(ms, chunk) {
+          await page.bringToFront();
+          return page.evaluate(([m, c]) => window.cpuPage.slice(m, c), [ms, chunk]);
+        },
         dispose: () => page.evaluate(() => window.cpuPage.dispose()),
       });
     }

@@ -28,7 +28,12 @@ if (!process.env.VK_ICD_FILENAMES) {
 
 const rows = [];
 const adapters = {};
-const log = (line) => process.stderr.write(`${line}\n`);
+// The thread count each CPU configuration got (and why) goes into the printed summary too.
+const threadLines = [];
+const log = (line) => {
+  if (/ threads \d+: /.test(line)) threadLines.push(line.trim());
+  process.stderr.write(`${line}\n`);
+};
 const report = (row) => {
   rows.push(row);
   log(`  ${row.env.padEnd(8)} ${row.engine.padEnd(52)} ${row.solver.padEnd(6)} ${String(row.size).padStart(4)}  ${row.stepsPerSecond.toFixed(2)} steps/s`);
@@ -84,6 +89,7 @@ function printTable(rows, adapters) {
   const notes = [...new Set(rows.filter((r) => r.note).map((r) => `${r.engine}: ${r.note}`))];
   for (const n of notes) console.log(`  note: ${n}`);
   console.log(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
+  for (const line of threadLines) console.log(`  ${line}`);
   console.log('  CPU engine rows: the median of interleaved slices. Against the engine before #11, same run: the median');
   console.log('  of the per-round ratios (adjacent slices, so under the same load; interquartile range), and the ratio of best slices:');
   const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('before #11'));
