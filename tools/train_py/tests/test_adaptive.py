@@ -410,6 +410,15 @@ def test_other_adaptive_flags_are_checked(tmp_path, textures_dir, monkeypatch, c
     assert not (tmp_path / "eval").exists() and not (tmp_path / "s").exists()
 
 
+def test_a_step_size_below_dt_min_stops_the_evaluation_with_one_line(tmp_path, textures_dir, monkeypatch, capsys):
+    # dt_min 5: the first steps are far too large for the tolerance, and no retry may go below 5.
+    path = _export(tmp_path, active_model(scale=0.5), "fast")
+    args = [path, *TINY, "--horizon", "20", "--window", "10", "--solvers", "dopri5", "--dt-min", "5", "--rtol", "1e-6", "--textures-dir", textures_dir, "--out", tmp_path / "eval"]
+    err = _cli_error(eval_cli.main, args, monkeypatch, capsys)
+    assert err.startswith("error: fast: model 0 of the batch, run 0: dopri5: the step size would fall below dt_min = 5 at t = 0"), err
+    assert not (tmp_path / "eval/results.json").exists()
+
+
 def test_nca_eval_and_nca_study_run_the_exact_flow(tmp_path, textures_dir, monkeypatch, capsys):
     paths = [_export(tmp_path, active_model(seed=k), f"t{k}-{solver}", texture, solver)
              for k, (texture, solver) in enumerate([("bubbly_0101.jpg", "euler"), ("bubbly_0101.jpg", "rk4"), ("dotted_0201.jpg", "euler"), ("dotted_0201.jpg", "rk4")])]  # fmt: skip
