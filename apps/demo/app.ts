@@ -8,6 +8,7 @@ import { LossBudget } from '../../src/recovery-policy.js';
 import type { SolverName } from '../../src/tableaux.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
+import { createRecorderState, type RecorderState } from './recording-state.js';
 import type { Ui } from './ui.js';
 import { type DemoState, serializeState } from './url-state.js';
 
@@ -65,6 +66,10 @@ export interface DemoApp {
   lastError: string | undefined;
   readonly recovery: RecoveryState;
   readonly stats: { frames: number; steps: number; since: number };
+  /** The WebM recording (apps/demo/recorder.ts). */
+  readonly recorder: RecorderState;
+  /** Models the user added (apps/demo/user-models.ts): validated once, by their entry's url, kept until the page is reloaded. */
+  readonly userModels: { readonly loaded: Map<string, LoadedModel>; next: number };
 }
 
 export function createApp(ui: Ui, state: DemoState): DemoApp {
@@ -84,6 +89,8 @@ export function createApp(ui: Ui, state: DemoState): DemoApp {
     lastError: undefined,
     recovery: { budget: new LossBudget(), queued: false, count: 0, lastCheckpoint: performance.now() },
     stats: { frames: 0, steps: 0, since: performance.now() },
+    recorder: createRecorderState(),
+    userModels: { loaded: new Map(), next: 1 },
   };
 }
 

@@ -41,6 +41,11 @@ export function demoHook(app: DemoApp) {
       lost: app.panels.some((p) => p.lost),
       checkpointSteps: app.panels.map((p) => p.checkpoint?.steps),
     }),
+    /** The WebM recorder (apps/demo/recorder.ts): whether it records, recordings saved, and a shorter length limit for tests. */
+    recording: (): { active: boolean; saved: number; limitMs: number } => ({ active: app.recorder.active !== undefined, saved: app.recorder.saved, limitMs: app.recorder.limitMs }),
+    setRecordLimit: (ms: number): void => {
+      app.recorder.limitMs = ms;
+    },
     /** n steps on every panel, then a render (what a frame does, without the loop). */
     run: (n: number): Promise<void> =>
       enqueue(app, async () => {

@@ -7,8 +7,10 @@ import { loadManifest } from './manifest.js';
 import { groupModels } from './model-groups.js';
 import { rebuild } from './panels.js';
 import { createPicker } from './picker.js';
+import { wireRecorder } from './recorder.js';
 import { findUi } from './ui.js';
 import { parseState } from './url-state.js';
+import { wireUserModels } from './user-models.js';
 
 // The demo page: one model growing on the chosen engine, every control, a side-by-side
 // comparison, and a small window.ncaDemo hook the e2e tests read. The state is one
@@ -17,6 +19,7 @@ import { parseState } from './url-state.js';
 async function start(app: DemoApp): Promise<void> {
   wireControls(app);
   wireKeyboard(app);
+  wireRecorder(app);
   const { state } = app;
   try {
     app.models = await loadManifest(state.manifest);
@@ -34,6 +37,7 @@ async function start(app: DemoApp): Promise<void> {
   app.picker = createPicker(app.ui.modelList, groupModels(app.models), (id) => pickModel(app, id));
   app.picker.select(state.model);
   app.ui.app.hidden = false;
+  wireUserModels(app);
   await enqueue(app, () => rebuild(app));
   document.body.dataset['ready'] = app.lastError ? 'error' : '1';
   startLoop(app);

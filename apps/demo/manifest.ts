@@ -28,6 +28,8 @@ export interface ManifestEntry {
   readonly dt: number | undefined;
   readonly iterations: number | undefined;
   readonly finalLoss: number | undefined;
+  /** Added by the user from files or a URL (apps/demo/user-models.ts), not listed by the manifest. */
+  readonly userSupplied?: true;
 }
 
 export class ManifestError extends Error {

@@ -8,7 +8,7 @@ export interface ModelGroup {
   readonly key: string;
   /** The texture's name, e.g. "bubbly_0101". */
   readonly title: string;
-  /** e.g. "64 px · noise 0.15" ('' when the manifest does not say). */
+  /** e.g. "64 px · noise 0.15" ('' when the manifest does not say), "yours · …" for a model the user added. */
   readonly detail: string;
   readonly thumbnail: string | undefined;
   readonly models: readonly ManifestEntry[];
@@ -35,7 +35,11 @@ export function groupModels(models: readonly ManifestEntry[]): ModelGroup[] {
   return [...byKey].map(([key, list]) => {
     const sorted = list.map((m, i) => ({ m, i })).sort((a, b) => solverRank(a.m) - solverRank(b.m) || a.i - b.i);
     const first = list[0] as ManifestEntry;
-    const detail = [first.imageSize !== undefined ? `${first.imageSize} px` : '', first.noiseLevel !== undefined ? `noise ${first.noiseLevel}` : ''];
+    const detail = [
+      first.userSupplied ? 'yours' : '',
+      first.imageSize !== undefined ? `${first.imageSize} px` : '',
+      first.noiseLevel !== undefined ? `noise ${first.noiseLevel}` : '',
+    ];
     return {
       key,
       title: first.texture ? textureStem(first.texture) : (key.split(' · ')[0] ?? key),

@@ -54,7 +54,8 @@ async function buildPanels(app: DemoApp, entry: ManifestEntry): Promise<void> {
   const { state, ui } = app;
   if (!app.loaded || app.loadedUrl !== entry.url) {
     setStatus(app, `Loading ${entry.name}…`);
-    app.loaded = await loadModel(entry.url);
+    // A user's model was validated when it was added (apps/demo/user-models.ts).
+    app.loaded = app.userModels.loaded.get(entry.url) ?? (await loadModel(entry.url));
     app.loadedUrl = entry.url;
   }
   const loaded = app.loaded;

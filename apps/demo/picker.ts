@@ -11,6 +11,8 @@ import { showThumbnail } from './thumbnail.js';
 export interface Picker {
   /** Marks the model selected (after a click, or when the page sets it). */
   select(id: string): void;
+  /** Removes the list's listeners, before a new picker takes the list (a user model joined). */
+  destroy(): void;
 }
 
 interface Card {
@@ -25,6 +27,7 @@ function buildCard(group: ModelGroup, index: number, onPick: (id: string) => voi
   el.className = 'model-group';
   el.dataset['group'] = group.key;
   el.setAttribute('role', 'group');
+  if (group.models.some((m) => m.userSupplied)) el.dataset['userSupplied'] = '1';
   const nameId = `model-group-${index}`;
   const detailId = `${nameId}-detail`;
   el.setAttribute('aria-labelledby', group.detail ? `${nameId} ${detailId}` : nameId);
@@ -77,6 +80,8 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
   const cards = groups.map((g, i) => buildCard(g, i, onPick));
   const all = cards.flatMap((c) => c.options);
   list.replaceChildren(...cards.map((c) => c.el));
+  const listeners = new AbortController();
+  const { signal } = listeners;
 
   const setTabStop = (target: HTMLButtonElement): void => {
     for (const b of all) b.tabIndex = b === target ? 0 : -1;
@@ -93,31 +98,36 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
     return card.options.find((b) => b.dataset['solver'] && b.dataset['solver'] === from.dataset['solver']) ?? card.options[Math.min(pos, card.options.length - 1)];
   };
 
-  list.addEventListener('focusin', (e) => {
+  const onFocus = (e: FocusEvent): void => {
     if (e.target instanceof HTMLButtonElement && all.includes(e.target)) setTabStop(e.target);
-  });
-  list.addEventListener('keydown', (e) => {
-    if (e.ctrlKey || e.metaKey || e.altKey) return;
-    const current = e.target instanceof HTMLButtonElement ? e.target : undefined;
-    if (!current) return;
-    const i = all.indexOf(current);
-    if (i < 0) return;
-    const ci = cards.findIndex((c) => c.options.includes(current));
-    const pos = cards[ci]?.options.indexOf(current) ?? 0;
-    if (e.key === 'ArrowRight') focus(all[Math.min(all.length - 1, i + 1)]);
-    else if (e.key === 'ArrowLeft') focus(all[Math.max(0, i - 1)]);
-    else if (e.key === 'ArrowDown') focus(inCard(ci + 1, current, pos));
-    else if (e.key === 'ArrowUp') focus(inCard(ci - 1, current, pos));
-    else if (e.key === 'Home') focus(all[0]);
-    else if (e.key === 'End') focus(all[all.length - 1]);
-    else if (e.key === ' ' || e.key === 'Enter') {
-      // The button's own activation picks it; the page's shortcuts (Space: play) stay out.
+  };
+  list.addEventListener('focusin', onFocus, { signal });
+  list.addEventListener(
+    'keydown',
+    (e) => {
+      if (e.ctrlKey || e.metaKey || e.altKey) return;
+      const current = e.target instanceof HTMLButtonElement ? e.target : undefined;
+      if (!current) return;
+      const i = all.indexOf(current);
+      if (i < 0) return;
+      const ci = cards.findIndex((c) => c.options.includes(current));
+      const pos = cards[ci]?.options.indexOf(current) ?? 0;
+      if (e.key === 'ArrowRight') focus(all[Math.min(all.length - 1, i + 1)]);
+      else if (e.key === 'ArrowLeft') focus(all[Math.max(0, i - 1)]);
+      else if (e.key === 'ArrowDown') focus(inCard(ci + 1, current, pos));
+      else if (e.key === 'ArrowUp') focus(inCard(ci - 1, current, pos));
+      else if (e.key === 'Home') focus(all[0]);
+      else if (e.key === 'End') focus(all[all.length - 1]);
+      else if (e.key === ' ' || e.key === 'Enter') {
+        // The button's own activation picks it; the page's shortcuts (Space: play) stay out.
+        e.stopPropagation();
+        return;
+      } else return;
+      e.preventDefault();
       e.stopPropagation();
-      return;
-    } else return;
-    e.preventDefault();
-    e.stopPropagation();
-  });
+    },
+    { signal },
+  );
 
   return {
     select(id: string): void {
@@ -133,6 +143,9 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
       // The tab stop follows the selection unless the user is moving through the list.
       const selected = all.find((b) => b.dataset['id'] === id) ?? all[0];
       if (selected && !list.contains(document.activeElement)) setTabStop(selected);
+    },
+    destroy(): void {
+      listeners.abort();
     },
   };
 }

@@ -1,4 +1,5 @@
 import { type DemoApp, enqueue, panelSteps, solverOf } from './app.js';
+import { saveBlob } from './download.js';
 import { render } from './view.js';
 
 // The PNG snapshot of the panels.
@@ -32,12 +33,6 @@ export function saveSnapshot(app: DemoApp): Promise<void> {
     const canvas = composite(app);
     const blob = await new Promise<Blob | null>((resolve) => canvas.toBlob(resolve, 'image/png'));
     if (!blob) throw new Error('the snapshot could not be encoded');
-    const a = document.createElement('a');
-    a.href = URL.createObjectURL(blob);
-    a.download = snapshotName(app);
-    document.body.append(a);
-    a.click();
-    a.remove();
-    setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+    saveBlob(blob, snapshotName(app));
   });
 }
