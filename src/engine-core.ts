@@ -1,10 +1,13 @@
+import { type AdaptiveBackend, advanceAdaptive } from './adaptive.js';
+import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type Tolerance } from './controller.js';
 import type { DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
 import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
 import { EngineConfigError, EngineDestroyedError, ModelRangeError } from './errors.js';
 import { Emitter } from './events.js';
 import type { NcaModel } from './model.js';
+import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from './pairs.js';
 import { checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
-import { planStep, type StepPlan } from './solver.js';
+import { planPair, planStep, type StepPlan } from './solver.js';
 import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from './tableaux.js';
 
 /**
@@ -24,8 +27,8 @@ export function defaultSolver(model: NcaModel): SolverName {
  * EngineCore validates every input and calls these only from its work queue (the setters
  * too), one call at a time, so a backend never sees a setting change inside a step.
  */
-export interface EngineBackend {
-  /** Installs a step plan (a valid tableau's). */
+export interface EngineBackend extends AdaptiveBackend {
+  /** Installs a step plan (a valid tableau's or embedded pair's). */
   setPlan(plan: StepPlan): void;
   /** dt as a validated H x W map of positive values. */
   setDt(dt: Float32Array): void;
@@ -67,6 +70,13 @@ export abstract class EngineCore implements NcaEngine {
   protected readonly divergenceBound: number;
   private impl!: EngineBackend;
   private plan!: StepPlan;
+  /** The plan the backend runs now (the queue's view; `plan` is the last one asked for). */
+  private running!: StepPlan;
+  private tol: Tolerance = DEFAULT_TOLERANCE;
+  /** The tolerance the queue has reached (`tol` is the last one asked for). */
+  private appliedTol: Tolerance = DEFAULT_TOLERANCE;
+  /** The adaptive controller of the running plan (queue side); undefined for a fixed-step solver. */
+  private controller: Controller | undefined;
   private seedValue: number;
   private stepCount = 0;
   private isDestroyed = false;
@@ -94,8 +104,10 @@ export abstract class EngineCore implements NcaEngine {
    */
   protected attach(impl: EngineBackend, options: EngineOptions): void {
     this.impl = impl;
+    if (options.tolerance !== undefined) this.tol = checkTolerance(options.tolerance, DEFAULT_TOLERANCE);
+    this.appliedTol = this.tol;
     this.plan = this.planFor(options.solver ?? defaultSolver(this.model));
-    impl.setPlan(this.plan);
+    this.install(this.plan);
     const dt = options.dt ?? 1;
     impl.setDt(this.dtMap(dt));
     this.dtValue = snapshot(dt);
@@ -104,8 +116,14 @@ export abstract class EngineCore implements NcaEngine {
     impl.seed(this.seedValue);
   }
 
-  get solver(): SolverName {
+  get solver(): EngineSolver {
     return this.plan.tableau.name;
+  }
+  get tolerance(): Tolerance {
+    return this.tol;
+  }
+  get adaptive(): AdaptiveStats | null {
+    return this.controller?.stats() ?? null;
   }
   get dt(): ScalarOrMap {
     return snapshot(this.dtValue);
@@ -125,6 +143,16 @@ export abstract class EngineCore implements NcaEngine {
     this.usable('step');
     if (!Number.isInteger(n) || n < 0) throw new EngineConfigError('n', `must be a non-negative integer, got ${n}`);
     return this.enqueue(async () => {
+      const controller = this.controller;
+      const pair = this.running.adaptive?.pair;
+      if (controller && pair) {
+        const run = await advanceAdaptive(this.impl, controller, pair, controller.tolerance, n);
+        this.stepCount += run.accepted;
+        const reason = await this.impl.run(0, !this.divergedLatch || run.failure !== undefined);
+        if (reason !== null) this.reportDivergence(reason, this.stepCount);
+        else if (run.failure) this.reportDivergence('stepsize', this.stepCount, run.failure.message);
+        return;
+      }
       const reason = await this.impl.run(n, !this.divergedLatch);
       this.stepCount += n;
       if (reason !== null) this.reportDivergence(reason, this.stepCount);
@@ -137,6 +165,7 @@ export abstract class EngineCore implements NcaEngine {
     const s = this.seedValue;
     return this.enqueue(() => {
       this.impl.seed(s);
+      this.restartController();
       this.stepCount = 0;
       this.divergedLatch = false;
       return this.impl.flush();
@@ -160,10 +189,21 @@ export abstract class EngineCore implements NcaEngine {
   }
 
   /** Validated now; takes effect after the work queued before it (a step in flight keeps its solver). */
-  setSolver(solver: SolverName): void {
+  setSolver(solver: EngineSolver): void {
     const plan = this.planFor(solver);
     this.plan = plan;
-    this.enqueueSetting(() => this.impl.setPlan(plan));
+    this.enqueueSetting(() => this.install(plan));
+  }
+
+  /** Validated now; takes effect after the work queued before it (the controller keeps its step size). */
+  setTolerance(tolerance: Partial<Tolerance>): void {
+    this.alive('setTolerance');
+    const tol = checkTolerance(tolerance, this.tol);
+    this.tol = tol;
+    this.enqueueSetting(() => {
+      this.appliedTol = tol;
+      this.controller?.setTolerance(tol);
+    });
   }
 
   /** Validated now; takes effect after the work queued before it (a step in flight keeps its dt). */
@@ -194,10 +234,23 @@ export abstract class EngineCore implements NcaEngine {
     this.impl.destroy(this.queue);
   }
 
-  private planFor(solver: SolverName): StepPlan {
+  private planFor(solver: EngineSolver): StepPlan {
     this.alive('setSolver');
-    if (!isSolverName(solver)) throw new EngineConfigError('solver', `unknown solver ${JSON.stringify(solver)}`);
-    return planStep(TABLEAUX[solver]);
+    if (!isEngineSolver(solver)) throw new EngineConfigError('solver', `unknown solver ${JSON.stringify(solver)}; expected one of ${ENGINE_SOLVERS.join(', ')}`);
+    return isPairName(solver) ? planPair(PAIRS[solver]) : planStep(TABLEAUX[solver]);
+  }
+
+  /** Installs a plan in the backend (queue side) with a fresh controller for an adaptive one. */
+  private install(plan: StepPlan): void {
+    this.impl.setPlan(plan);
+    this.running = plan;
+    this.restartController();
+  }
+
+  /** A fresh controller (counts zero, starting step size) for the running plan, if adaptive. */
+  private restartController(): void {
+    const pair = this.running.adaptive?.pair;
+    this.controller = pair ? new Controller(pair, this.appliedTol) : undefined;
   }
 
   private dtMap(dt: ScalarOrMap): Float32Array {
@@ -215,10 +268,10 @@ export abstract class EngineCore implements NcaEngine {
   }
 
   /** Emits 'diverged' once per reset. */
-  private reportDivergence(reason: DivergedEvent['reason'], step: number): void {
+  private reportDivergence(reason: DivergedEvent['reason'], step: number, message?: string): void {
     if (this.divergedLatch) return;
     this.divergedLatch = true;
-    this.events.emit('diverged', { step, reason });
+    this.events.emit('diverged', message === undefined ? { step, reason } : { step, reason, message });
   }
 
   /** Runs `work` after everything queued before it; a failure does not block later work. */

@@ -1,5 +1,6 @@
+import type { AdaptiveStats, Tolerance } from './controller.js';
+import type { EngineSolver } from './pairs.js';
 import type { ScalarOrMap } from './params.js';
-import type { SolverName } from './tableaux.js';
 
 // The API both engines implement (once, in engine-core.ts), so a page or widget can hold either one.
 
@@ -8,10 +9,15 @@ export interface EngineOptions {
   readonly height: number;
   /** Seed of the initial state (docs/noise.md); default 0. */
   readonly seed?: number;
-  /** Default: the model's training solver; 'euler' when the model names none (an unknown one is a ModelRangeError). */
-  readonly solver?: SolverName;
-  /** Time step, a scalar or an H x W map (local time steps); default 1. */
+  /**
+   * Default: the model's training solver; 'euler' when the model names none (an unknown one is a ModelRangeError).
+   * 'bs3' and 'dopri5' are the adaptive embedded pairs (step size chosen by the controller, `tolerance`).
+   */
+  readonly solver?: EngineSolver;
+  /** Time step of the fixed-step solvers, a scalar or an H x W map (local time steps); default 1. */
   readonly dt?: ScalarOrMap;
+  /** The adaptive solvers' tolerances and step-size bounds (setTolerance); defaults rtol 1e-3, atol 1e-6, dtMin 1e-4, dtMax 10. */
+  readonly tolerance?: Partial<Tolerance>;
   /** Grid spacing in x, a scalar or an H x W map; default 1. */
   readonly dx?: ScalarOrMap;
   /** Grid spacing in y, a scalar or an H x W map; default 1. */
@@ -29,8 +35,13 @@ export interface EngineOptions {
 export interface DivergedEvent {
   /** Total steps taken since the last reset when the check ran. */
   readonly step: number;
-  /** 'nonfinite': a NaN or infinity appeared; 'overflow': |s| > divergenceBound. */
-  readonly reason: 'nonfinite' | 'overflow';
+  /**
+   * 'nonfinite': a NaN or infinity appeared; 'overflow': |s| > divergenceBound; 'stepsize': an
+   * adaptive solver would have retried a rejected step below dtMin (the step stopped there).
+   */
+  readonly reason: 'nonfinite' | 'overflow' | 'stepsize';
+  /** For 'stepsize': what the controller saw. */
+  readonly message?: string;
 }
 
 export interface DeviceLostEvent {
@@ -56,12 +67,25 @@ export interface NcaEngine {
   readonly width: number;
   readonly height: number;
   readonly channels: number;
-  readonly solver: SolverName;
+  readonly solver: EngineSolver;
+  /** The fixed-step solvers' dt (an adaptive solver chooses its own: `adaptive`). */
   readonly dt: ScalarOrMap;
-  /** Steps since the last reset. */
+  /** Steps since the last reset (for an adaptive solver, accepted steps). */
   readonly steps: number;
+  /** The adaptive solvers' tolerances and step-size bounds. */
+  readonly tolerance: Tolerance;
+  /**
+   * With an adaptive solver, the controller's readout (as of the last finished step): accepted
+   * and rejected steps, time simulated, the last and median accepted dt, the next dt; null with a
+   * fixed-step solver. Restarts (counts zero, starting step size) on reset() and setSolver().
+   */
+  readonly adaptive: AdaptiveStats | null;
   readonly destroyed: boolean;
-  /** Advances n steps (default 1) with the current solver; resolves when the work is done. */
+  /**
+   * Advances n steps (default 1) with the current solver; resolves when the work is done. For an
+   * adaptive solver n counts accepted steps (rejected attempts are retried and do not count), so
+   * the time advanced varies: `adaptive.time` says how far it got.
+   */
   step(n?: number): Promise<void>;
   /** Re-seeds the state (same seed when omitted) and clears the step count and divergence latch. */
   reset(seed?: number): Promise<void>;
@@ -70,7 +94,13 @@ export interface NcaEngine {
   /** Replaces the state with a C x H x W float32 array (e.g. cells erased back to noise); keeps the step count. */
   writeState(state: Float32Array): Promise<void>;
   /** Validated at once; takes effect after the work queued before it (a step in flight keeps its solver). */
-  setSolver(solver: SolverName): void;
+  setSolver(solver: EngineSolver): void;
+  /**
+   * The adaptive solvers' rtol, atol, dtMin, dtMax and firstDt (each optional, positive and finite;
+   * rtol <= 1, dtMin < dtMax; EngineConfigError names the bad one). Validated at once; takes effect
+   * after the work queued before it, keeping the controller's current step size.
+   */
+  setTolerance(tolerance: Partial<Tolerance>): void;
   /** Validated at once; takes effect after the work queued before it (a step in flight keeps its dt). */
   setDt(dt: ScalarOrMap): void;
   /** Validated at once; takes effect after the work queued before it. */

@@ -157,3 +157,24 @@ export class OnnxGraphError extends ModelFormatError {
     super('files.onnx', message);
   }
 }
+
+/**
+ * An adaptive solver would retry a rejected step below its dtMin (the state is left at the
+ * last accepted step; the engine reports it as 'diverged' with reason 'stepsize').
+ */
+export class StepSizeTooSmallError extends NcaError {
+  override name = 'StepSizeTooSmallError';
+  constructor(
+    readonly solver: string,
+    readonly time: number,
+    readonly error: number,
+    readonly dt: number,
+    readonly rtol: number,
+    readonly atol: number,
+    readonly dtMin: number,
+  ) {
+    super(
+      `${solver}: the step size would fall below dtMin = ${dtMin} at t = ${time.toPrecision(6)} (error ${error.toPrecision(3)} x the tolerance at dt = ${dt.toPrecision(3)}, rtol ${rtol}, atol ${atol})`,
+    );
+  }
+}

@@ -1,8 +1,11 @@
 // The Butcher tableaux of every solver, identical to tools/train_py/nca_lab/solvers.py
 // (tests/ts/tableaux.test.ts compares them with tests/fixtures/tableaux.json).
 
+import type { PairName } from './pairs.js';
+
 export interface Tableau {
-  readonly name: SolverName;
+  /** A fixed-step solver, or an embedded pair's propagated solution (src/pairs.ts). */
+  readonly name: SolverName | PairName;
   /** Strictly lower triangular, stages x stages. */
   readonly a: readonly (readonly number[])[];
   /** Weights of the final combination. */

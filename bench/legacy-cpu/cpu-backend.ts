@@ -100,6 +100,21 @@ export class LegacyCpuBackend implements EngineBackend {
     ctx.drawImage(scratch, 0, 0, canvas.width, canvas.height);
   }
 
+  // The engine before issue 11 had no adaptive solvers; the benchmark runs fixed-step ones only.
+  attempt(): Promise<number> {
+    return Promise.reject(new EngineConfigError('solver', 'the legacy CPU engine has no adaptive solvers'));
+  }
+
+  accept(): void {}
+
+  startingFields(): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
+    return Promise.reject(new EngineConfigError('solver', 'the legacy CPU engine has no adaptive solvers'));
+  }
+
+  fieldAfterEuler(): Promise<Float32Array> {
+    return Promise.reject(new EngineConfigError('solver', 'the legacy CPU engine has no adaptive solvers'));
+  }
+
   check(): void {}
 
   destroy(idle: Promise<unknown>): void {

@@ -4,8 +4,8 @@ import { EngineConfigError } from '../errors.js';
 import { seededState } from '../noise.js';
 import { expandPositive, type ScalarOrMap } from '../params.js';
 import { stateToRgba } from '../render-rgba.js';
-import { runSteps, type StepBackend, type StepOp, type StepPlan } from '../solver.js';
-import { combineInto, findDivergence } from './cpu-math.js';
+import { runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from '../solver.js';
+import { combineInto, errorNorm, findDivergence } from './cpu-math.js';
 import type { OrtField } from './ort-field.js';
 
 export interface CpuGrid {
@@ -31,6 +31,8 @@ export class CpuBackend implements EngineBackend {
   private readonly k: Float32Array[] = [];
   private plan!: StepPlan;
   private dtMap!: Float32Array;
+  /** k[0] holds f(state) (FSAL, or a rejected attempt, kept it). */
+  private k1Known = false;
 
   constructor(
     private readonly field: OrtField,
@@ -45,6 +47,7 @@ export class CpuBackend implements EngineBackend {
 
   setPlan(plan: StepPlan): void {
     this.plan = plan;
+    this.k1Known = false;
   }
 
   setDt(dt: Float32Array): void {
@@ -59,14 +62,44 @@ export class CpuBackend implements EngineBackend {
     const [w, h] = scalar ? [1, 1] : [width, height];
     const inverse = (v: ScalarOrMap, name: string): Float32Array => expandPositive(v, name, typeof v === 'number' ? w : width, typeof v === 'number' ? h : height, (x) => 1 / x);
     this.field.setInverseSpacing(inverse(dx, 'dx'), inverse(dy, 'dy'));
+    this.k1Known = false;
   }
 
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {
-    await runSteps(this.plan, n, this.stepBackend());
+    if (n > 0) this.k1Known = false;
+    await runSteps(this.plan, n, this.stepBackend(this.dtMap));
     return check ? findDivergence(this.state, this.grid.divergenceBound) : null;
   }
 
+  /** One attempt of the adaptive plan: the stages into 'next' (k[0] kept when known), then the error norm in TypeScript. */
+  async attempt(h: number, rtol: number, atol: number): Promise<number> {
+    const adaptive = this.plan.adaptive;
+    if (!adaptive) throw new EngineConfigError('solver', 'attempt() needs an adaptive solver');
+    await runAttempt(this.plan, this.stepBackend(this.stepDt(h)), this.k1Known ? 1 : 0);
+    this.k1Known = true;
+    return errorNorm(adaptive.error, this.k, h, this.state, this.next, rtol, atol);
+  }
+
+  accept(): void {
+    [this.state, this.next] = [this.next, this.state];
+    const fsal = this.plan.adaptive?.fsal === true;
+    if (fsal) this.k[0] = this.k[this.plan.stages - 1] as Float32Array;
+    this.k1Known = fsal;
+  }
+
+  async startingFields(): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
+    if (!this.k1Known) this.k[0] = await this.field.evaluate(this.state);
+    this.k1Known = true;
+    return { state: this.state.slice(), k1: (this.k[0] as Float32Array).slice() };
+  }
+
+  async fieldAfterEuler(h: number): Promise<Float32Array> {
+    combineInto(this.stage, this.state, this.stepDt(h), [{ stage: 0, coef: 1 }], this.k, this.plane);
+    return (await this.field.evaluate(this.stage)).slice();
+  }
+
   seed(seed: number): void {
+    this.k1Known = false;
     const { channels, height, width, noiseLevel } = this.grid;
     this.state.set(seededState(seed, channels, height, width, noiseLevel));
   }
@@ -76,6 +109,7 @@ export class CpuBackend implements EngineBackend {
   }
 
   write(state: Float32Array): void {
+    this.k1Known = false;
     this.state.set(state);
   }
 
@@ -107,11 +141,15 @@ export class CpuBackend implements EngineBackend {
     void idle.then(() => this.field.release()).catch(() => undefined);
   }
 
-  private stepBackend(): StepBackend {
-    const dt = this.dtMap;
+  /** One step size for the whole grid, as a dt map. */
+  private stepDt(h: number): Float32Array {
+    return new Float32Array(this.plane).fill(h);
+  }
+
+  private stepBackend(dt: Float32Array): StepBackend {
     return {
       field: async (op: Extract<StepOp, { kind: 'field' }>) => {
-        this.k[op.stage] = await this.field.evaluate(op.input === 'state' ? this.state : this.stage);
+        this.k[op.stage] = await this.field.evaluate(op.input === 'state' ? this.state : op.input === 'next' ? this.next : this.stage);
       },
       combine: (op: Extract<StepOp, { kind: 'combine' }>) => {
         combineInto(op.target === 'stage' ? this.stage : this.next, this.state, dt, op.terms, this.k, this.plane);

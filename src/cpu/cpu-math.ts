@@ -131,3 +131,27 @@ export function findDivergence(state: Float32Array, bound: number): 'nonfinite' 
   }
   return overflow ? 'overflow' : null;
 }
+
+/**
+ * An embedded pair's RMS error norm over all values: sqrt(mean((e / sc)^2)) with the error
+ * estimate e = h * sum_t coef_t * k[stage_t] and sc = atol + rtol * max(|y0|, |y1|) (in doubles;
+ * infinity when not finite). The GPU engine reduces the same sum in shaders/error-norm.wgsl.
+ */
+export function errorNorm(terms: readonly Term[], k: readonly Float32Array[], h: number, y0: Float32Array, y1: Float32Array, rtol: number, atol: number): number {
+  const ks = terms.map((t) => {
+    const arr = k[t.stage];
+    if (!arr || arr.length !== y0.length) throw new RangeError(`errorNorm: no buffer of ${y0.length} values for stage ${t.stage}`);
+    return arr;
+  });
+  const c = terms.map((t) => t.coef);
+  let acc = 0;
+  for (let i = 0; i < y0.length; i++) {
+    let sum = 0;
+    for (let t = 0; t < ks.length; t++) sum += (c[t] as number) * ((ks[t] as Float32Array)[i] as number);
+    const sc = atol + rtol * Math.max(Math.abs(y0[i] as number), Math.abs(y1[i] as number));
+    const v = (h * sum) / sc;
+    acc += v * v;
+  }
+  const err = Math.sqrt(acc / y0.length);
+  return Number.isFinite(err) ? err : Number.POSITIVE_INFINITY;
+}
