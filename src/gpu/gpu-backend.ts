@@ -3,12 +3,14 @@ import type { DeviceLostEvent, DivergedEvent, GpuErrorEvent, RenderView } from '
 import type { EngineBackend } from '../engine-core.js';
 import { DeviceLostError, EngineConfigError } from '../errors.js';
 import type { NcaModel } from '../model.js';
+import { PAIRS } from '../pairs.js';
 import type { ScalarOrMap } from '../params.js';
-import { runSteps, type StepBackend, type StepPlan } from '../solver.js';
+import { runAttempt, runSteps, type StepBackend, type StepPlan } from '../solver.js';
 import { TABLEAUX } from '../tableaux.js';
 import { CheckKernel } from './kernels/check.js';
 import { CombineKernel } from './kernels/combine.js';
 import type { KBuffer, KernelContext } from './kernels/context.js';
+import { ErrorNormKernel } from './kernels/error-norm.js';
 import { FieldKernel } from './kernels/field.js';
 import { RenderKernel } from './kernels/render.js';
 import { SeedKernel } from './kernels/seed.js';
@@ -25,7 +27,7 @@ import { channelQuads } from './shader-source.js';
  */
 const LOSS_GRACE_MS = 3000;
 
-const MAX_STAGES = Math.max(...Object.values(TABLEAUX).map((t) => t.b.length));
+const MAX_STAGES = Math.max(...[...Object.values(TABLEAUX), ...Object.values(PAIRS).map((p) => p.tableau)].map((t) => t.b.length));
 
 export interface GpuGrid {
   readonly width: number;
@@ -57,7 +59,17 @@ export class GpuBackend implements EngineBackend {
   private readonly seeder: SeedKernel;
   private readonly checker: CheckKernel;
   private readonly renderer: RenderKernel;
+  private readonly errorNorm: ErrorNormKernel;
+  private readonly k: KBuffer;
+  /** An FSAL pair's last k, kept by each attempt; copied to k[0] when the attempt is accepted. */
+  private readonly fsalK: GPUBuffer;
   private plan!: StepPlan;
+  /** The caller's dt map (an adaptive attempt overwrites the GPU copy with its own step size). */
+  private userDt: Float32Array | undefined;
+  private dtIsUser = true;
+  /** k[0] = f(state) is in the k buffer (or will be once `fsalPending` is copied). */
+  private k1Known = false;
+  private fsalPending = false;
   /** Which of the two state buffers holds the current state. */
   private current = 0;
   private lost: DeviceLostError | undefined;
@@ -97,12 +109,16 @@ export class GpuBackend implements EngineBackend {
     const stateUsage = S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
     this.states = [this.res.buffer('nca state A', this.bytesPerState, stateUsage), this.res.buffer('nca state B', this.bytesPerState, stateUsage)];
     this.stage = this.res.buffer('nca stage input', this.bytesPerState, S);
-    const k: KBuffer = { buffer: this.res.buffer('nca stage derivatives k', kStride * MAX_STAGES, S), stride: kStride, bytes: this.bytesPerState };
+    const kUsage = S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
+    const k: KBuffer = { buffer: this.res.buffer('nca stage derivatives k', kStride * MAX_STAGES, kUsage), stride: kStride, bytes: this.bytesPerState };
+    this.k = k;
+    this.fsalK = this.res.buffer('nca fsal k', this.bytesPerState, GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST);
     this.field = new FieldKernel(ctx, model, k);
     this.combine = new CombineKernel(ctx, k, 2 * MAX_STAGES);
     this.seeder = new SeedKernel(ctx, model.noiseLevel);
     this.checker = new CheckKernel(ctx, grid.divergenceBound);
     this.renderer = new RenderKernel(ctx, model.channels);
+    this.errorNorm = new ErrorNormKernel(ctx, k, model.channels * this.width * this.height);
     device.addEventListener('uncapturederror', this.onError);
     void device.lost.then((info) => {
       if (this.destroyed && this.owner !== 'external') return;
@@ -113,19 +129,29 @@ export class GpuBackend implements EngineBackend {
 
   setPlan(plan: StepPlan): void {
     this.combine.setPlan(plan);
+    if (plan.adaptive) this.errorNorm.setTerms(plan.adaptive.error);
     this.plan = plan;
+    this.forgetK1();
   }
 
   setDt(dt: Float32Array): void {
+    this.userDt = dt;
     this.combine.setDt(dt);
+    this.dtIsUser = true;
   }
 
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
     this.field.setSpacing(dx, dy);
+    this.forgetK1();
   }
 
   /** Encodes all n steps and the divergence check into one submission; the check always runs (it is cheap). */
   async run(n: number, _check: boolean): Promise<DivergedEvent['reason'] | null> {
+    if (n > 0) {
+      this.forgetK1();
+      if (!this.dtIsUser && this.userDt) this.combine.setDt(this.userDt);
+      this.dtIsUser = true;
+    }
     const encoder = this.device.createCommandEncoder({ label: `nca step x${n}` });
     this.checker.clear(encoder);
     const pass = encoder.beginComputePass({ label: 'nca steps' });
@@ -142,16 +168,80 @@ export class GpuBackend implements EngineBackend {
     }
   }
 
+  /**
+   * One attempt of the adaptive plan in one submission: the stages (k[0] skipped when known),
+   * the error norm's two reduction passes and, for an FSAL pair, a copy of the last k; then
+   * one float read back. The state buffer is untouched, the proposal is in the other one.
+   */
+  async attempt(h: number, rtol: number, atol: number): Promise<number> {
+    const adaptive = this.plan.adaptive;
+    if (!adaptive) throw new EngineConfigError('solver', 'attempt() needs an adaptive solver');
+    this.setStepDt(h);
+    this.errorNorm.setStep(h, rtol, atol);
+    const encoder = this.encoder(`nca attempt dt ${h}`);
+    const pass = encoder.beginComputePass({ label: 'nca attempt' });
+    void runAttempt(this.plan, this.encodeBackend(pass), this.k1Known ? 1 : 0);
+    this.errorNorm.encode(pass, this.currentState(), this.nextState());
+    pass.end();
+    if (adaptive.fsal) encoder.copyBufferToBuffer(this.k.buffer, (this.plan.stages - 1) * this.k.stride, this.fsalK, 0, this.bytesPerState);
+    this.errorNorm.copyOut(encoder);
+    this.device.queue.submit([encoder.finish()]);
+    this.k1Known = true;
+    try {
+      return await this.errorNorm.read();
+    } catch (e) {
+      throw await this.lossOr(e);
+    }
+  }
+
+  accept(): void {
+    this.current = 1 - this.current;
+    const fsal = this.plan.adaptive?.fsal === true;
+    this.fsalPending = fsal;
+    this.k1Known = fsal;
+  }
+
+  async startingFields(): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
+    const encoder = this.encoder('nca k1');
+    if (!this.k1Known) {
+      const pass = encoder.beginComputePass({ label: 'nca k1' });
+      this.field.encode(pass, this.currentState(), 0);
+      pass.end();
+    }
+    this.device.queue.submit([encoder.finish()]);
+    this.k1Known = true;
+    const state = await this.readPacked(this.currentState(), 0);
+    const k1 = await this.readPacked(this.k.buffer, 0);
+    return { state, k1 };
+  }
+
+  async fieldAfterEuler(h: number): Promise<Float32Array> {
+    this.setStepDt(h);
+    const encoder = this.encoder('nca trial step');
+    const pass = encoder.beginComputePass({ label: 'nca trial step' });
+    this.combine.encodeEuler(pass, this.currentState(), this.stage);
+    this.field.encode(pass, this.stage, 1);
+    pass.end();
+    this.device.queue.submit([encoder.finish()]);
+    return this.readPacked(this.k.buffer, this.k.stride);
+  }
+
   seed(seed: number): void {
+    this.forgetK1();
     this.current = 0;
     this.seeder.run(seed, this.currentState());
   }
 
-  async read(): Promise<Float32Array> {
+  read(): Promise<Float32Array> {
+    return this.readPacked(this.currentState(), 0);
+  }
+
+  /** One state-sized region of a buffer, unpacked to C x H x W. */
+  private async readPacked(source: GPUBuffer, offset: number): Promise<Float32Array> {
     const staging = this.device.createBuffer({ label: 'nca readState staging', size: this.bytesPerState, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
     try {
       const encoder = this.device.createCommandEncoder({ label: 'nca readState' });
-      encoder.copyBufferToBuffer(this.currentState(), 0, staging, 0, this.bytesPerState);
+      encoder.copyBufferToBuffer(source, offset, staging, 0, this.bytesPerState);
       this.device.queue.submit([encoder.finish()]);
       try {
         await staging.mapAsync(GPUMapMode.READ);
@@ -167,6 +257,7 @@ export class GpuBackend implements EngineBackend {
   }
 
   write(state: Float32Array): void {
+    this.forgetK1();
     this.device.queue.writeBuffer(this.currentState(), 0, packState(state, this.channels, this.width * this.height));
   }
 
@@ -235,15 +326,39 @@ export class GpuBackend implements EngineBackend {
     return this.current === 0 ? this.states[0] : this.states[1];
   }
 
+  private nextState(): GPUBuffer {
+    return this.current === 0 ? this.states[1] : this.states[0];
+  }
+
+  /** A command encoder that first puts an accepted FSAL step's last k into k[0]. */
+  private encoder(label: string): GPUCommandEncoder {
+    const encoder = this.device.createCommandEncoder({ label });
+    if (this.fsalPending) encoder.copyBufferToBuffer(this.fsalK, 0, this.k.buffer, 0, this.bytesPerState);
+    this.fsalPending = false;
+    return encoder;
+  }
+
+  /** The dt map as one step size for the whole grid (an adaptive attempt's). */
+  private setStepDt(h: number): void {
+    this.combine.setDt(new Float32Array(this.width * this.height).fill(h));
+    this.dtIsUser = false;
+  }
+
+  /** k[0] no longer holds f(state) (the state, the spacing or the plan changed). */
+  private forgetK1(): void {
+    this.k1Known = false;
+    this.fsalPending = false;
+  }
+
   /** The step plan's primitives, encoded into one compute pass. */
   private encodeBackend(pass: GPUComputePassEncoder): StepBackend {
     return {
       field: (op) => {
-        this.field.encode(pass, op.input === 'stage' ? this.stage : this.currentState(), op.stage);
+        const input = op.input === 'stage' ? this.stage : op.input === 'next' ? this.nextState() : this.currentState();
+        this.field.encode(pass, input, op.stage);
       },
       combine: (op, opIndex) => {
-        const next = this.current === 0 ? this.states[1] : this.states[0];
-        this.combine.encode(pass, opIndex, this.currentState(), op.target === 'stage' ? this.stage : next);
+        this.combine.encode(pass, opIndex, this.currentState(), op.target === 'stage' ? this.stage : this.nextState());
       },
       endStep: () => {
         this.current = 1 - this.current;

@@ -20,7 +20,7 @@ export interface BindingInfo {
   readonly type: GPUBufferBindingType;
 }
 
-export type KernelName = 'field' | 'combine' | 'seed' | 'check' | 'render';
+export type KernelName = 'field' | 'combine' | 'seed' | 'check' | 'render' | 'errnorm' | 'sum';
 
 export interface KernelLayout {
   readonly file: string;
@@ -86,6 +86,41 @@ export const KERNELS = {
       flag: { binding: 2, type: 'storage' },
     },
     params: { name: 'CheckParams', size: 16, members: { width: u32(0), height: u32(4), bound: f32(8), _pad0: u32(12) } },
+  },
+  errnorm: {
+    file: 'error-norm.wgsl',
+    bindings: {
+      params: { binding: 0, type: 'uniform' },
+      y0: { binding: 1, type: 'read-only-storage' },
+      y1: { binding: 2, type: 'read-only-storage' },
+      k: { binding: 3, type: 'read-only-storage' },
+      partial: { binding: 4, type: 'storage' },
+    },
+    params: {
+      name: 'ErrorNormParams',
+      size: 96,
+      members: {
+        width: u32(0),
+        height: u32(4),
+        n_terms: u32(8),
+        k_stride: u32(12),
+        coef: { offset: 16, type: 'vec4f[2]' },
+        stage: { offset: 48, type: 'vec4u[2]' },
+        h: f32(80),
+        rtol: f32(84),
+        atol: f32(88),
+        groups_x: u32(92),
+      },
+    },
+  },
+  sum: {
+    file: 'sum.wgsl',
+    bindings: {
+      params: { binding: 0, type: 'uniform' },
+      values: { binding: 1, type: 'read-only-storage' },
+      total: { binding: 2, type: 'storage' },
+    },
+    params: { name: 'SumParams', size: 16, members: { count: u32(0), _pad0: u32(4), _pad1: u32(8), _pad2: u32(12) } },
   },
   render: {
     file: 'render.wgsl',

@@ -45,6 +45,8 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
     seed: layout('seed', GPUShaderStage.COMPUTE),
     check: layout('check', GPUShaderStage.COMPUTE),
     render: layout('render', GPUShaderStage.FRAGMENT),
+    errnorm: layout('errnorm', GPUShaderStage.COMPUTE),
+    sum: layout('sum', GPUShaderStage.COMPUTE),
   };
   const modules = new Map<KernelName, GPUShaderModule>();
   const module = (kernel: KernelName): GPUShaderModule => {

@@ -1,8 +1,10 @@
 import checkWgsl from '../../shaders/check.wgsl?raw';
 import combineWgsl from '../../shaders/combine.wgsl?raw';
+import errorNormWgsl from '../../shaders/error-norm.wgsl?raw';
 import fieldTemplate from '../../shaders/field.wgsl.tmpl?raw';
 import renderWgsl from '../../shaders/render.wgsl?raw';
 import seedWgsl from '../../shaders/seed.wgsl?raw';
+import sumWgsl from '../../shaders/sum.wgsl?raw';
 import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model.js';
 import type { KernelName } from './layout.js';
 
@@ -29,6 +31,8 @@ export const KERNEL_OVERRIDES = {
   seed: ['CHANNELS', 'C4'],
   check: ['C4'],
   render: ['C4'],
+  errnorm: ['C4', 'CHANNELS'],
+  sum: [],
 } as const satisfies Record<KernelName, readonly string[]>;
 
 type OverrideName = (typeof KERNEL_OVERRIDES)[KernelName][number];
@@ -49,6 +53,8 @@ const SOURCES: Readonly<Record<Exclude<KernelName, 'field'>, string>> = {
   seed: seedWgsl,
   check: checkWgsl,
   render: renderWgsl,
+  errnorm: errorNormWgsl,
+  sum: sumWgsl,
 };
 
 /** The WGSL of a kernel as the pipeline compiles it: the file itself, or the unrolled field template. */

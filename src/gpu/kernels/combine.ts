@@ -14,14 +14,26 @@ export class CombineKernel {
   private readonly groups = new BindGroupCache();
   /** Uniform slot of each combine op of the plan, by op index. */
   private slots: number[] = [];
+  /** The slot after the plan's: out = base + dt * k[0] (the trial Euler step of the adaptive solvers' starting step size). */
+  private readonly eulerSlot: number;
 
   constructor(
     private readonly ctx: KernelContext,
     private readonly k: KBuffer,
     maxCombines: number,
   ) {
-    this.params = ctx.res.buffer('nca combine params', UNIFORM_SLOT * maxCombines, GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
+    this.eulerSlot = maxCombines;
+    this.params = ctx.res.buffer('nca combine params', UNIFORM_SLOT * (maxCombines + 1), GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
     this.dt = ctx.res.buffer('nca dt map', ctx.width * ctx.height * 4, GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_DST);
+    const euler = encodeParams('combine', {
+      width: ctx.width,
+      height: ctx.height,
+      n_terms: 1,
+      k_stride: k.stride / 16,
+      coef: [1, 0, 0, 0, 0, 0, 0, 0],
+      stage: [0, 0, 0, 0, 0, 0, 0, 0],
+    });
+    ctx.device.queue.writeBuffer(this.params, this.eulerSlot * UNIFORM_SLOT, euler);
   }
 
   /** Writes one uniform slot per combine op of the plan. */
@@ -48,7 +60,15 @@ export class CombineKernel {
 
   /** out = base + dt * sum coef k[stage] with the coefficients of the plan's op `opIndex`. */
   encode(pass: GPUComputePassEncoder, opIndex: number, base: GPUBuffer, out: GPUBuffer): void {
-    const slot = this.slots[opIndex] ?? 0;
+    this.encodeSlot(pass, this.slots[opIndex] ?? 0, base, out);
+  }
+
+  /** out = base + dt * k[0]. */
+  encodeEuler(pass: GPUComputePassEncoder, base: GPUBuffer, out: GPUBuffer): void {
+    this.encodeSlot(pass, this.eulerSlot, base, out);
+  }
+
+  private encodeSlot(pass: GPUComputePassEncoder, slot: number, base: GPUBuffer, out: GPUBuffer): void {
     const group = this.groups.get([slot, base, out], () =>
       this.ctx.device.createBindGroup({
         label: `nca combine slot ${slot} ${base.label} -> ${out.label}`,
