@@ -110,9 +110,15 @@ function corsHint(e: unknown): string {
   return ` (a model on another site is read only if that site allows this page with CORS, Access-Control-Allow-Origin, and over https from an https page)`;
 }
 
+/** The next user model's number: its id is user-N, never one the manifest already uses. */
+function nextNumber(app: DemoApp): number {
+  while (app.models.some((m) => m.id === `user-${app.userModels.next}`)) app.userModels.next++;
+  return app.userModels.next++;
+}
+
 export async function addFromFiles(app: DemoApp, given: readonly GivenFile[]): Promise<void> {
   const candidates = givenModels(given).map((m): Candidate => {
-    const n = app.userModels.next++;
+    const n = nextNumber(app);
     const folder = `${LOCAL_FILES_ORIGIN}/${n}/`;
     return {
       id: `user-${n}`,
@@ -140,7 +146,7 @@ export async function addFromUrl(app: DemoApp, text: string): Promise<void> {
   if (url.protocol !== 'https:' && url.protocol !== 'http:') throw new UserModelError(`only http(s) URLs of a model.json are read, not ${url.protocol} ones`);
   await addCandidates(app, [
     {
-      id: `user-${app.userModels.next++}`,
+      id: `user-${nextNumber(app)}`,
       label: url.href,
       url: url.href,
       fetch: undefined,
