@@ -90,7 +90,10 @@ test('hostile manifests are refused: another origin, a path leaving the folder',
     await expect(page.locator('#status')).toContainText("is not on this page's origin");
   }
   expect(requests.filter((u) => !u.startsWith(new URL(page.url()).origin))).toEqual([]);
-  await page.route((url) => url.pathname.endsWith('/hostile-manifest.json'), (route) => route.fulfill({ json: { version: 1, models: [{ id: 'x', path: '..\\..\\evil/model.json' }] } }));
+  await page.route(
+    (url) => url.pathname.endsWith('/hostile-manifest.json'),
+    (route) => route.fulfill({ json: { version: 1, models: [{ id: 'x', path: '..\\..\\evil/model.json' }] } }),
+  );
   await page.goto('/index.html?manifest=/tests/e2e/fixtures/hostile-manifest.json');
   await expect(page.locator('#status')).toContainText('models[0].path: must be a relative path');
 });
