@@ -4,8 +4,8 @@ import { defaultSolver } from '../../src/engine-core.js';
 import { DeviceLostError } from '../../src/errors.js';
 import type { AnyEngine } from '../../src/factory.js';
 import type { LoadedModel } from '../../src/load.js';
+import { type EngineSolver, isPairName } from '../../src/pairs.js';
 import { LossBudget } from '../../src/recovery-policy.js';
-import type { SolverName } from '../../src/tableaux.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
 import { createRecorderState, type RecorderState } from './recording-state.js';
@@ -133,7 +133,7 @@ export function current(app: DemoApp): ManifestEntry | undefined {
   return app.models.find((m) => m.id === app.state.model);
 }
 
-export function solverOf(app: DemoApp, i: number): SolverName {
+export function solverOf(app: DemoApp, i: number): EngineSolver {
   return i === 0 ? (app.state.solver ?? (app.loaded ? defaultSolver(app.loaded.model) : 'euler')) : app.state.solver2;
 }
 
@@ -153,6 +153,13 @@ export function fill(select: HTMLSelectElement, options: readonly (readonly [str
   select.replaceChildren(...options.map(([value, label]) => new Option(label, value)));
 }
 
-export function solverLabel(s: SolverName): string {
+export function solverLabel(s: EngineSolver): string {
+  if (s === 'bs3') return 'bs3 (adaptive, Bogacki-Shampine 3(2))';
+  if (s === 'dopri5') return 'dopri5 (adaptive, Dormand-Prince 5(4))';
   return s === 'heun' ? 'heun (improved Euler)' : s;
+}
+
+/** Whether panel i runs an adaptive solver (its step size chosen by the controller, not the dt slider). */
+export function adaptiveOf(app: DemoApp, i: number): boolean {
+  return isPairName(solverOf(app, i));
 }

@@ -1,8 +1,8 @@
-import { SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
+import { ENGINE_SOLVERS, type EngineSolver } from '../../src/pairs.js';
 import { type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
 import { rebuild, resetAll, stepAll } from './panels.js';
 import { saveSnapshot } from './snapshot.js';
-import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, roundDt, SPACING_RANGE, ZOOMS } from './url-state.js';
+import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, RTOL_RANGE, roundDt, roundRtol, SPACING_RANGE, ZOOMS } from './url-state.js';
 import { applyZoom, render, syncControls } from './view.js';
 
 // The control panel: every control writes the state, then the engines or the view follow.
@@ -15,7 +15,14 @@ export function setDt(app: DemoApp, i: number, v: number): void {
   syncControls(app);
 }
 
-export function setSolver(app: DemoApp, i: number, s: SolverName): void {
+/** The adaptive solvers' relative tolerance, for both panels (a fixed-step panel ignores it). */
+export function setRtol(app: DemoApp, v: number): void {
+  app.state.rtol = roundRtol(v);
+  for (const p of app.panels) p.engine.setTolerance({ rtol: app.state.rtol });
+  syncControls(app);
+}
+
+export function setSolver(app: DemoApp, i: number, s: EngineSolver): void {
   if (i === 0) app.state.solver = s;
   else app.state.solver2 = s;
   app.panels[i]?.engine.setSolver(s);
@@ -56,7 +63,7 @@ export function pickModel(app: DemoApp, id: string): void {
 /** Fills the selects and attaches every control's listener. */
 export function wireControls(app: DemoApp): void {
   const { ui, state } = app;
-  const solverOptions = SOLVER_NAMES.map((s) => [s, solverLabel(s)] as const);
+  const solverOptions = ENGINE_SOLVERS.map((s) => [s, solverLabel(s)] as const);
   fill(ui.solver, solverOptions);
   fill(ui.solver2, solverOptions);
   fill(
@@ -67,6 +74,8 @@ export function wireControls(app: DemoApp): void {
     ui.zoom,
     ZOOMS.map((z) => [String(z), `${z}×`] as const),
   );
+  ui.rtol.min = String(Math.log10(RTOL_RANGE[0]));
+  ui.rtol.max = String(Math.log10(RTOL_RANGE[1]));
   ui.dt.min = ui.dt2.min = String(Math.log10(DT_MIN));
   ui.dt.max = ui.dt2.max = String(Math.log10(DT_MAX));
 
@@ -80,8 +89,9 @@ export function wireControls(app: DemoApp): void {
   });
   ui.seed.addEventListener('change', () => ui.reset.click());
   ui.snapshot.addEventListener('click', () => void saveSnapshot(app));
-  ui.solver.addEventListener('change', () => setSolver(app, 0, ui.solver.value as SolverName));
-  ui.solver2.addEventListener('change', () => setSolver(app, 1, ui.solver2.value as SolverName));
+  ui.solver.addEventListener('change', () => setSolver(app, 0, ui.solver.value as EngineSolver));
+  ui.solver2.addEventListener('change', () => setSolver(app, 1, ui.solver2.value as EngineSolver));
+  ui.rtol.addEventListener('input', () => setRtol(app, 10 ** Number(ui.rtol.value)));
   ui.dt.addEventListener('input', () => setDt(app, 0, 10 ** Number(ui.dt.value)));
   ui.dt2.addEventListener('input', () => setDt(app, 1, 10 ** Number(ui.dt2.value)));
   ui.spf.addEventListener('change', () => {

@@ -10,7 +10,7 @@ import { showPanels } from './view.js';
 /** What panel i's engine is built with, from the page's state. */
 export function engineOptions(app: DemoApp, i: number): EngineOptions {
   const { state } = app;
-  return { width: state.size, height: state.size, seed: state.seed, solver: solverOf(app, i), dt: dtOf(app, i), dx: state.dx, dy: state.dy };
+  return { width: state.size, height: state.size, seed: state.seed, solver: solverOf(app, i), dt: dtOf(app, i), dx: state.dx, dy: state.dy, tolerance: { rtol: state.rtol } };
 }
 
 export interface PanelHandlers {

@@ -1,5 +1,6 @@
 import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
-import { isSolverName, type SolverName } from '../../src/tableaux.js';
+import { DEFAULT_TOLERANCE } from '../../src/controller.js';
+import { type EngineSolver, isEngineSolver } from '../../src/pairs.js';
 
 // The demo's state as URL query parameters: every control has one, so a link reproduces
 // the view. Unknown or out-of-range values fall back to the defaults.
@@ -9,13 +10,15 @@ export const ZOOMS = [1, 2, 3, 4, 6, 8] as const;
 export const DT_MIN = 0.01;
 export const DT_MAX = 1;
 export const SPACING_RANGE = [0.25, 4] as const;
+/** The adaptive solvers' relative tolerance, as the tolerance slider spans it (log scale). */
+export const RTOL_RANGE = [1e-6, 1e-1] as const;
 
 export interface DemoState {
   manifest: string;
   /** Model id; '' = the manifest's first model. */
   model: string;
   backend: BackendPreference;
-  solver: SolverName | undefined;
+  solver: EngineSolver | undefined;
   dt: number;
   spf: number;
   seed: number;
@@ -27,7 +30,9 @@ export interface DemoState {
   view: number;
   autoReset: boolean;
   compare: boolean;
-  solver2: SolverName;
+  solver2: EngineSolver;
+  /** The adaptive solvers' (bs3, dopri5) relative tolerance, both panels. */
+  rtol: number;
   dt2: number;
   playing: boolean;
   /** Pause when the step count reaches this (0: never). */
@@ -51,9 +56,15 @@ export const DEFAULT_STATE: Readonly<DemoState> = {
   compare: false,
   solver2: 'euler',
   dt2: 1,
+  rtol: DEFAULT_TOLERANCE.rtol,
   playing: true,
   stop: 0,
 };
+
+/** rtol at two significant digits within RTOL_RANGE, so slider positions give readable values. */
+export function roundRtol(v: number): number {
+  return Number(Math.min(RTOL_RANGE[1], Math.max(RTOL_RANGE[0], v)).toPrecision(2));
+}
 
 export function clampDt(v: number): number {
   return Math.min(DT_MAX, Math.max(DT_MIN, v));
@@ -79,12 +90,13 @@ export function parseState(search: string): DemoState {
   const backend = p.get('backend');
   if (isBackendPreference(backend)) s.backend = backend;
   const solver = p.get('solver');
-  if (isSolverName(solver)) s.solver = solver;
+  if (isEngineSolver(solver)) s.solver = solver;
   const solver2 = p.get('solver2');
-  if (isSolverName(solver2)) s.solver2 = solver2;
+  if (isEngineSolver(solver2)) s.solver2 = solver2;
   const inDt = (v: number): boolean => v >= DT_MIN && v <= DT_MAX;
   s.dt = num(p, 'dt', inDt) ?? s.dt;
   s.dt2 = num(p, 'dt2', inDt) ?? s.dt;
+  s.rtol = num(p, 'rtol', (v) => v >= RTOL_RANGE[0] && v <= RTOL_RANGE[1]) ?? s.rtol;
   s.spf = num(p, 'spf', (v) => Number.isInteger(v) && v >= 1 && v <= 64) ?? s.spf;
   s.seed = num(p, 'seed', (v) => Number.isInteger(v) && v >= 0 && v <= 0xffffffff) ?? s.seed;
   s.size = num(p, 'size', (v) => (GRID_SIZES as readonly number[]).includes(v)) ?? s.size;
@@ -110,6 +122,7 @@ export function serializeState(s: DemoState): string {
   if (s.backend !== d.backend) p.set('backend', s.backend);
   if (s.solver) p.set('solver', s.solver);
   p.set('dt', String(s.dt));
+  if (s.rtol !== d.rtol) p.set('rtol', String(s.rtol));
   if (s.spf !== d.spf) p.set('spf', String(s.spf));
   p.set('seed', String(s.seed));
   if (s.size !== d.size) p.set('size', String(s.size));

@@ -1,4 +1,4 @@
-import { type DemoApp, dtOf, panelSteps, solverOf, updateUrl, view } from './app.js';
+import { adaptiveOf, type DemoApp, dtOf, type Panel, panelSteps, solverOf, updateUrl, view } from './app.js';
 
 // What the page shows of the state: the panels' canvases, their labels and readouts, and
 // the controls' values.
@@ -7,6 +7,28 @@ export function render(app: DemoApp): void {
   for (const p of app.panels) p.engine.render(p.canvas, view(app));
   app.ui.stepCount.value = String(panelSteps(app.panels[0]));
   document.body.dataset['steps'] = String(panelSteps(app.panels[0]));
+  showAdaptive(app);
+}
+
+/**
+ * The adaptive panels' live readout (engine.adaptive): the last accepted dt, their median, the
+ * rejected steps and the time simulated since the reset; empty for a fixed-step panel.
+ */
+export function showAdaptive(app: DemoApp): void {
+  for (const [i, el] of app.ui.adaptive.entries()) {
+    const p: Panel | undefined = app.panels[i];
+    const s = p?.engine.adaptive ?? null;
+    el.hidden = s === null;
+    if (s === null) {
+      el.textContent = '';
+      delete el.dataset['dt'];
+      continue;
+    }
+    const fmt = (v: number): string => (Number.isFinite(v) ? v.toPrecision(3) : '–');
+    el.textContent = `dt ${fmt(s.dt)} (median ${fmt(s.dtMedian)}) · ${s.rejected} rejected · t ${fmt(s.time)}`;
+    el.dataset['dt'] = String(s.dt);
+    el.dataset['rejected'] = String(s.rejected);
+  }
 }
 
 export function showPanels(app: DemoApp): void {
@@ -14,7 +36,7 @@ export function showPanels(app: DemoApp): void {
   ui.panelB.hidden = !app.state.compare;
   for (const [i, p] of app.panels.entries()) {
     const label = ui.labels[i];
-    if (label) label.textContent = `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
+    if (label) label.textContent = adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
     const div = ui.divs[i];
     if (div) {
       div.dataset['diverged'] = p.diverged ? '1' : '0';
@@ -43,6 +65,9 @@ export function syncControls(app: DemoApp): void {
   ui.solver.value = solverOf(app, 0);
   ui.dt.value = String(Math.log10(state.dt));
   ui.dtValue.value = String(state.dt);
+  ui.rtolRow.hidden = !(adaptiveOf(app, 0) || (state.compare && adaptiveOf(app, 1)));
+  ui.rtol.value = String(Math.log10(state.rtol));
+  ui.rtolValue.value = String(state.rtol);
   ui.spf.value = String(state.spf);
   ui.autoReset.checked = state.autoReset;
   ui.size.value = String(state.size);

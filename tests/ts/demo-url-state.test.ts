@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { DEFAULT_STATE, type DemoState, parseState, roundDt, serializeState } from '../../apps/demo/url-state.js';
+import { DEFAULT_STATE, type DemoState, parseState, roundDt, roundRtol, serializeState } from '../../apps/demo/url-state.js';
 
 // The demo's URL state: a link must reproduce the view, and a hand-edited URL with bad
 // values must fall back to the defaults rather than break the page.
@@ -49,6 +49,9 @@ describe('demo URL state', () => {
     ['dy=9', 'dy'],
     ['backend=gpu', 'backend'],
     ['solver=rk5', 'solver'],
+    ['rtol=0', 'rtol'],
+    ['rtol=0.5', 'rtol'],
+    ['rtol=1e-9', 'rtol'],
     ['stop=-3', 'stop'],
   ] as const)('%s falls back to the default %s', (query, key) => {
     expect(parseState(`?${query}`)[key]).toEqual(DEFAULT_STATE[key]);
@@ -68,5 +71,19 @@ describe('demo URL state', () => {
     expect(roundDt(10 ** -0.1)).toBe(0.794);
     expect(roundDt(0.001)).toBe(0.01);
     expect(roundDt(3)).toBe(1);
+  });
+
+  it('the adaptive solvers and their rtol round-trip; rtol is left out at its default', () => {
+    const s = parseState('?solver=dopri5&compare=1&solver2=bs3&rtol=0.0001');
+    expect([s.solver, s.solver2, s.rtol]).toEqual(['dopri5', 'bs3', 1e-4]);
+    expect(parseState(serializeState(s))).toEqual(s);
+    expect(serializeState(s)).toContain('rtol=0.0001');
+    expect(serializeState({ ...s, rtol: DEFAULT_STATE.rtol })).not.toContain('rtol');
+  });
+
+  it('roundRtol clamps to [1e-6, 0.1] and keeps two significant digits', () => {
+    expect(roundRtol(10 ** -3.5)).toBe(0.00032);
+    expect(roundRtol(1)).toBe(0.1);
+    expect(roundRtol(1e-9)).toBe(1e-6);
   });
 });
