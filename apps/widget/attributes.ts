@@ -1,5 +1,6 @@
 import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
-import { isSolverName, SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
+import { DEFAULT_TOLERANCE } from '../../src/controller.js';
+import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver } from '../../src/pairs.js';
 
 // Validation of the <noise-nca> attributes: every problem is one message naming the
 // attribute, its value and what is allowed, so the element can report each bad attribute
@@ -8,8 +9,10 @@ import { isSolverName, SOLVER_NAMES, type SolverName } from '../../src/tableaux.
 export interface WidgetConfig {
   readonly src: string;
   /** undefined: the model's training solver. */
-  readonly solver: SolverName | undefined;
+  readonly solver: EngineSolver | undefined;
   readonly dt: number | undefined;
+  /** The adaptive solvers' (bs3, dopri5) relative tolerance; undefined: the runtime's default (1e-3). */
+  readonly rtol: number | undefined;
   readonly seed: number;
   readonly size: number;
   readonly backend: BackendPreference;
@@ -19,10 +22,13 @@ export interface WidgetConfig {
   readonly paused: boolean;
 }
 
-export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused'] as const;
+export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'rtol', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused'] as const;
 
 export const SIZE_RANGE = [8, 512] as const;
 export const DT_RANGE = [0.001, 2] as const;
+/** rtol of the adaptive solvers: (0, 1] in the runtime; the widget takes [1e-8, 0.5]. */
+export const RTOL_RANGE = [1e-8, 0.5] as const;
+export const DEFAULT_RTOL = DEFAULT_TOLERANCE.rtol;
 
 type Get = (name: string) => string | null;
 
@@ -60,10 +66,10 @@ export function parseAttributes(get: Get): Parsed {
   const src = get('src')?.trim() ?? '';
   if (src === '') errors.bad('src', 'src is required: the URL of a model.json (docs/model-format.md)');
   const solverRaw = get('solver');
-  let solver: SolverName | undefined;
+  let solver: EngineSolver | undefined;
   if (solverRaw !== null) {
-    if (isSolverName(solverRaw)) solver = solverRaw;
-    else errors.bad('solver', `solver="${solverRaw}" is not a solver; expected one of ${SOLVER_NAMES.join(', ')}`);
+    if (isEngineSolver(solverRaw)) solver = solverRaw;
+    else errors.bad('solver', `solver="${solverRaw}" is not a solver; expected one of ${ENGINE_SOLVERS.join(', ')}`);
   }
   const dtRaw = get('dt');
   let dt: number | undefined;
@@ -71,6 +77,14 @@ export function parseAttributes(get: Get): Parsed {
     const v = Number(dtRaw.trim());
     if (dtRaw.trim() === '' || !Number.isFinite(v) || v < DT_RANGE[0] || v > DT_RANGE[1]) errors.bad('dt', `dt="${dtRaw}" must be a number in [${DT_RANGE[0]}, ${DT_RANGE[1]}]`);
     else dt = v;
+  }
+  const rtolRaw = get('rtol');
+  let rtol: number | undefined;
+  if (rtolRaw !== null) {
+    const v = Number(rtolRaw.trim());
+    if (rtolRaw.trim() === '' || !Number.isFinite(v) || v < RTOL_RANGE[0] || v > RTOL_RANGE[1])
+      errors.bad('rtol', `rtol="${rtolRaw}" must be a number in [${RTOL_RANGE[0]}, ${RTOL_RANGE[1]}]`);
+    else rtol = v;
   }
   const seed = int(get, 'seed', 0, 0, 0xffffffff, errors);
   const size = int(get, 'size', 128, SIZE_RANGE[0], SIZE_RANGE[1], errors);
@@ -83,5 +97,5 @@ export function parseAttributes(get: Get): Parsed {
   else errors.bad('backend', `backend="${backendRaw}" must be one of auto, webgpu, cpu`);
   const paused = get('paused') !== null;
   if (errors.list.length > 0) return { ok: false, errors: errors.list };
-  return { ok: true, config: { src, solver, dt, seed, size, backend, stepsPerFrame, maxSteps, paused } };
+  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused } };
 }

@@ -8,7 +8,7 @@ import { type LoadedModel, loadModel } from '../../src/load.js';
 import { recreateEngine } from '../../src/recover.js';
 import { LossBudget } from '../../src/recovery-policy.js';
 import type { SolverName } from '../../src/tableaux.js';
-import { type AttributeProblem, parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
+import { type AttributeProblem, DEFAULT_RTOL, parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
 import { ReportedProblems } from './reported.js';
 import { widgetSheet } from './style.js';
 
@@ -131,6 +131,7 @@ export class NoiseNcaElement extends HTMLElement {
         // A removed solver or dt goes back to what the widget starts with when it is absent.
         if (name === 'solver') engine.setSolver(parsed.config.solver ?? this.trainedSolver ?? engine.solver);
         if (name === 'dt') engine.setDt(parsed.config.dt ?? 1);
+        if (name === 'rtol') engine.setTolerance({ rtol: parsed.config.rtol ?? DEFAULT_RTOL });
         // A diverged state is garbage under any solver: a change restarts it from the seed.
         const reset = name === 'seed' || this.state === 'diverged';
         this.setState(parsed.config.paused ? 'paused' : 'running', '');
@@ -254,7 +255,7 @@ export class NoiseNcaElement extends HTMLElement {
   }
 
   private engineOptions(config: WidgetConfig, trained: SolverName): EngineOptions {
-    return { width: config.size, height: config.size, seed: config.seed, solver: config.solver ?? trained, dt: config.dt ?? 1 };
+    return { width: config.size, height: config.size, seed: config.seed, solver: config.solver ?? trained, dt: config.dt ?? 1, tolerance: { rtol: config.rtol ?? DEFAULT_RTOL } };
   }
 
   /** Puts a new engine in place of the current one, on a new canvas, and runs it. */
@@ -271,8 +272,10 @@ export class NoiseNcaElement extends HTMLElement {
     engine.on('devicelost', (e) => this.deviceLost(gen, e));
     engine.on('diverged', (e) => {
       if (gen !== this.generation || engine !== this.current) return;
-      const why = e.reason === 'nonfinite' ? 'a value became NaN or infinite' : 'a value left the divergence bound';
-      const message = `diverged at step ${e.step} (${why}): ${engine.solver} at dt ${engine.dt} is unstable for this model. Click to restart.`;
+      const why =
+        e.reason === 'nonfinite' ? 'a value became NaN or infinite' : e.reason === 'stepsize' ? 'the step size fell below its minimum' : 'a value left the divergence bound';
+      const at = engine.adaptive ? `rtol ${engine.tolerance.rtol}` : `dt ${engine.dt}`;
+      const message = `diverged at step ${e.step} (${why}): ${engine.solver} at ${at} is unstable for this model. Click to restart.`;
       this.setState('diverged', message);
       this.dispatchEvent(new CustomEvent('nca-diverged', { detail: { step: e.step, reason: e.reason } }));
     });
@@ -325,6 +328,7 @@ export class NoiseNcaElement extends HTMLElement {
     if (now && now !== config) {
       r.engine.setSolver(now.solver ?? trained);
       r.engine.setDt(now.dt ?? 1);
+      r.engine.setTolerance({ rtol: now.rtol ?? DEFAULT_RTOL });
       if (now.seed !== config.seed) {
         await r.engine.reset(now.seed);
         if (gen === this.generation) this.draw();

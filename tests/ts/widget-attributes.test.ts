@@ -12,19 +12,31 @@ describe('<noise-nca> attributes', () => {
   it('defaults: only src is required', () => {
     expect(parse({ src: 'm/model.json' })).toEqual({
       ok: true,
-      config: { src: 'm/model.json', solver: undefined, dt: undefined, seed: 0, size: 128, backend: 'auto', stepsPerFrame: 1, maxSteps: undefined, paused: false },
+      config: { src: 'm/model.json', solver: undefined, dt: undefined, rtol: undefined, seed: 0, size: 128, backend: 'auto', stepsPerFrame: 1, maxSteps: undefined, paused: false },
     });
+  });
+
+  it('the adaptive solvers and rtol', () => {
+    const r = parse({ src: 'a.json', solver: 'dopri5', rtol: '1e-4' });
+    expect(r.ok && r.config.solver).toBe('dopri5');
+    expect(r.ok && r.config.rtol).toBe(1e-4);
+    expect(parse({ src: 'a.json', solver: 'bs3' }).ok).toBe(true);
   });
 
   it('reads every attribute', () => {
     const r = parse({ src: 'a.json', solver: 'rk4', dt: '0.5', seed: '7', size: '64', backend: 'cpu', 'steps-per-frame': '4', 'max-steps': '32', paused: '' });
-    expect(r).toEqual({ ok: true, config: { src: 'a.json', solver: 'rk4', dt: 0.5, seed: 7, size: 64, backend: 'cpu', stepsPerFrame: 4, maxSteps: 32, paused: true } });
+    expect(r).toEqual({
+      ok: true,
+      config: { src: 'a.json', solver: 'rk4', dt: 0.5, rtol: undefined, seed: 7, size: 64, backend: 'cpu', stepsPerFrame: 4, maxSteps: 32, paused: true },
+    });
   });
 
   it.each([
     [{}, 'src', null, 'src is required: the URL of a model.json (docs/model-format.md)'],
     [{ src: '  ' }, 'src', '  ', 'src is required: the URL of a model.json (docs/model-format.md)'],
-    [{ src: 'a', solver: 'rk5' }, 'solver', 'rk5', 'solver="rk5" is not a solver; expected one of euler, heun, midpoint, ralston, ssprk3, rk4'],
+    [{ src: 'a', solver: 'rk5' }, 'solver', 'rk5', 'solver="rk5" is not a solver; expected one of euler, heun, midpoint, ralston, ssprk3, rk4, bs3, dopri5'],
+    [{ src: 'a', rtol: '0' }, 'rtol', '0', 'rtol="0" must be a number in [1e-8, 0.5]'],
+    [{ src: 'a', rtol: 'tight' }, 'rtol', 'tight', 'rtol="tight" must be a number in [1e-8, 0.5]'],
     [{ src: 'a', dt: 'fast' }, 'dt', 'fast', 'dt="fast" must be a number in [0.001, 2]'],
     [{ src: 'a', dt: '0' }, 'dt', '0', 'dt="0" must be a number in [0.001, 2]'],
     [{ src: 'a', seed: '-1' }, 'seed', '-1', 'seed="-1" must be an integer in [0, 4294967295]'],
