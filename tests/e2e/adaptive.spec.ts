@@ -1,5 +1,5 @@
 import { expect, type Page, test } from '@playwright/test';
-import { autocorrelation, captureErrors, demoPixels, hook, openDemo, setRange } from './helpers.js';
+import { autocorrelation, captureErrors, demoPixels, hook, MODEL_URL, openDemo, setRange, WIDGET_PAGE } from './helpers.js';
 
 // The adaptive solvers in the demo (issue 12, part 3): dopri5 next to a fixed-step solver in
 // the comparison view, its tolerance control and its live readout of the accepted dt and the
@@ -64,4 +64,38 @@ test('a URL with solver=bs3 and rtol opens the adaptive solver with that toleran
   await expect(page.locator('#adaptive-a')).toBeVisible();
   expect(Number(await page.locator('#adaptive-a').getAttribute('data-dt'))).toBeGreaterThan(0);
   expect(errors).toEqual([]);
+});
+
+test('<noise-nca solver="dopri5" rtol="...">: the adaptive solver runs, rtol changes keep the engine, a bad rtol is one error', async ({ page }) => {
+  const errors = captureErrors(page);
+  await page.goto(WIDGET_PAGE);
+  await page.waitForFunction(() => customElements.get('noise-nca') !== undefined);
+  await page.evaluate((src) => {
+    for (const [id, attrs] of [
+      ['w0', { src, solver: 'dopri5', rtol: '1e-4', size: '32', backend: 'cpu', seed: '7' }],
+      ['w1', { src, solver: 'bs3', rtol: 'loose', size: '32' }],
+    ] as const) {
+      const el = document.createElement('noise-nca');
+      el.id = id;
+      for (const [k, v] of Object.entries(attrs)) el.setAttribute(k, v);
+      document.body.append(el);
+    }
+  }, MODEL_URL);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  const read = (): Promise<{ solver: string; rtol: number; accepted: number }> =>
+    page.locator('#w0').evaluate((el) => {
+      const e = (el as HTMLElement & { engine: { solver: string; tolerance: { rtol: number }; adaptive: { accepted: number } | null } }).engine;
+      return { solver: e.solver, rtol: e.tolerance.rtol, accepted: e.adaptive?.accepted ?? -1 };
+    });
+  await expect.poll(async () => (await read()).accepted, { timeout: 30_000 }).toBeGreaterThan(2);
+  expect(await read()).toMatchObject({ solver: 'dopri5', rtol: 1e-4 });
+  const engineBefore = await page.locator('#w0').evaluate((el) => {
+    (window as unknown as { firstEngine: unknown }).firstEngine = (el as HTMLElement & { engine: unknown }).engine;
+  });
+  expect(engineBefore).toBeUndefined();
+  await page.locator('#w0').evaluate((el) => el.setAttribute('rtol', '0.01'));
+  await expect.poll(async () => (await read()).rtol).toBe(0.01);
+  expect(await page.locator('#w0').evaluate((el) => (el as HTMLElement & { engine: unknown }).engine === (window as unknown as { firstEngine: unknown }).firstEngine)).toBe(true);
+  await expect(page.locator('#w1')).toHaveAttribute('state', 'error');
+  expect(errors.filter((e) => e.startsWith('<noise-nca>:'))).toEqual([expect.stringContaining('rtol="loose" must be a number in [1e-8, 0.5]')]);
 });
