@@ -209,7 +209,7 @@ test('only the selected model is downloaded at load; another is fetched when pic
 test('test solver and dt change the integration', async ({ page }) => {
   await openDemo(page, CPU32);
   const solvers = await page.locator('#solver option').evaluateAll((o) => o.map((x) => (x as HTMLOptionElement).value));
-  expect(solvers).toEqual(['euler', 'heun', 'midpoint', 'ralston', 'ssprk3', 'rk4']);
+  expect(solvers).toEqual(['euler', 'heun', 'midpoint', 'ralston', 'ssprk3', 'rk4', 'bs3', 'dopri5']);
   const seed = await readState(page);
   await run(page, 4);
   const rk4 = await readState(page);
