@@ -407,7 +407,8 @@ class AdaptiveIntegrator:
         grown = h * ctrl.accepted_factor(err, self.err_prev[idx], self.after_reject[idx], self.pair)
         next_ok = torch.where(shortened, wanted, grown).clamp(ctrl.dt_min, ctrl.dt_max)
         retry = h * ctrl.rejected_factor(err, self.pair)
-        if (stuck := ~ok & (retry < ctrl.dt_min)).any():
+        # ~(retry >= dt_min), not retry < dt_min: a NaN step size (from a NaN state) is stuck too.
+        if (stuck := ~ok & ~(retry >= ctrl.dt_min)).any():
             i = int(stuck.nonzero()[0])
             g, tg = int(idx[i]), float(t[i])
             raise StepSizeTooSmall(

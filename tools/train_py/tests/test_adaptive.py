@@ -187,6 +187,12 @@ def test_a_step_size_below_dt_min_is_an_error():
         solve_adaptive(lambda _t, y: y * y, torch.ones(1, 1, dtype=torch.float64), 2.0, EMBEDDED_PAIRS["dopri5"], ctrl)
 
 
+def test_a_nan_state_stops_with_an_error_instead_of_retrying_for_ever():
+    # initial_dt of a NaN state is NaN, and NaN < dt_min is false: the old check retried for ever.
+    with pytest.raises(StepSizeTooSmall, match="dopri5: the step size would fall below dt_min"):
+        solve_adaptive(lambda _t, y: y, torch.full((1, 3), math.nan, dtype=torch.float64), 1.0, EMBEDDED_PAIRS["dopri5"], Controller())
+
+
 def test_dt_max_bounds_every_step_and_stop_times_are_hit_exactly():
     ctrl = Controller(dt_max=0.7)
     integ = AdaptiveIntegrator(lambda _g: (lambda _t, y: torch.zeros_like(y)), torch.ones(2, 3), EMBEDDED_PAIRS["bs3"], ctrl)
