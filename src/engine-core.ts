@@ -28,7 +28,13 @@ export function defaultSolver(model: NcaModel): SolverName {
  * too), one call at a time, so a backend never sees a setting change inside a step.
  */
 export interface EngineBackend extends AdaptiveBackend {
-  /** Installs a step plan (a valid tableau's or embedded pair's). */
+  /**
+   * Throws a typed error now when this backend cannot run `plan` (the WebGPU engine: the k
+   * buffer for its stages would exceed the device's buffer limits). Called when a solver is
+   * chosen (creation, setSolver), before the plan is queued; absent: every plan runs.
+   */
+  checkPlan?(plan: StepPlan): void;
+  /** Installs a step plan (a valid tableau's or embedded pair's, passed by checkPlan). */
   setPlan(plan: StepPlan): void;
   /** dt as a validated H x W map of positive values. */
   setDt(dt: Float32Array): void;
@@ -188,7 +194,10 @@ export abstract class EngineCore implements NcaEngine {
     });
   }
 
-  /** Validated now; takes effect after the work queued before it (a step in flight keeps its solver). */
+  /**
+   * Validated now (a solver the backend cannot run on this grid, too: EngineConfigError);
+   * takes effect after the work queued before it (a step in flight keeps its solver).
+   */
   setSolver(solver: EngineSolver): void {
     const plan = this.planFor(solver);
     this.plan = plan;
@@ -237,7 +246,9 @@ export abstract class EngineCore implements NcaEngine {
   private planFor(solver: EngineSolver): StepPlan {
     this.alive('setSolver');
     if (!isEngineSolver(solver)) throw new EngineConfigError('solver', `unknown solver ${JSON.stringify(solver)}; expected one of ${ENGINE_SOLVERS.join(', ')}`);
-    return isPairName(solver) ? planPair(PAIRS[solver]) : planStep(TABLEAUX[solver]);
+    const plan = isPairName(solver) ? planPair(PAIRS[solver]) : planStep(TABLEAUX[solver]);
+    this.impl.checkPlan?.(plan);
+    return plan;
   }
 
   /** Installs a plan in the backend (queue side) with a fresh controller for an adaptive one. */

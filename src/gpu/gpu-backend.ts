@@ -27,7 +27,13 @@ import { channelQuads } from './shader-source.js';
  */
 const LOSS_GRACE_MS = 3000;
 
+/** The most stages of any solver: sizes only the combine kernel's uniform slots (256 bytes each), not k. */
 const MAX_STAGES = Math.max(...[...Object.values(TABLEAUX), ...Object.values(PAIRS).map((p) => p.tableau)].map((t) => t.b.length));
+
+/** Bytes as megabytes, for messages. */
+function mb(bytes: number): string {
+  return `${(bytes / 1e6).toFixed(1)} MB`;
+}
 
 export interface GpuGrid {
   readonly width: number;
@@ -43,7 +49,8 @@ export interface GpuHooks {
 }
 
 /**
- * The WGSL engine's state (two ping-pong state buffers, the stage input, the stages' k),
+ * The WGSL engine's state (two ping-pong state buffers, the stage input, the stages' k: as
+ * many slots as the largest installed plan has stages),
  * composed of one module per kernel (src/gpu/kernels/): field, combine, seed, check, render.
  */
 export class GpuBackend implements EngineBackend {
@@ -60,7 +67,14 @@ export class GpuBackend implements EngineBackend {
   private readonly checker: CheckKernel;
   private readonly renderer: RenderKernel;
   private readonly errorNorm: ErrorNormKernel;
-  private readonly k: KBuffer;
+  /** Bytes between two stages' k in the k buffer (one state, aligned for a binding offset). */
+  private readonly kStride: number;
+  /** The largest storage buffer binding (and buffer) this device allows. */
+  private readonly maxBinding: number;
+  /** The stages' k, one slot per stage of the largest plan installed so far (setPlan grows it). */
+  private k: KBuffer | undefined;
+  /** Stage slots in `k` (0 before the first plan). */
+  private kStages = 0;
   /** An FSAL pair's last k, kept by each attempt; copied to k[0] when the attempt is accepted. */
   private readonly fsalK: GPUBuffer;
   private plan!: StepPlan;
@@ -97,9 +111,14 @@ export class GpuBackend implements EngineBackend {
     this.bytesPerState = this.width * this.height * channelQuads(model.channels) * 16;
     const align = device.limits.minStorageBufferOffsetAlignment;
     const kStride = Math.ceil(this.bytesPerState / align) * align;
-    const maxBinding = Math.min(device.limits.maxStorageBufferBindingSize, device.limits.maxBufferSize);
-    if (kStride * MAX_STAGES > maxBinding) {
-      throw new EngineConfigError('width', `a ${this.width} x ${this.height} grid exceeds this device's storage buffer limit`);
+    this.kStride = kStride;
+    this.maxBinding = Math.min(device.limits.maxStorageBufferBindingSize, device.limits.maxBufferSize);
+    // One state must fit whatever the solver (the k buffer for the solver's stages is checked by checkPlan).
+    if (kStride > this.maxBinding) {
+      throw new EngineConfigError(
+        'width',
+        `a ${this.width} x ${this.height} grid exceeds this device's storage buffer limit (${mb(kStride)} per state, ${mb(this.maxBinding)} allowed)`,
+      );
     }
     const tunables = grid.tunables ?? DEFAULT_TUNABLES;
     const pipelines = getPipelines(device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, tunables);
@@ -109,16 +128,13 @@ export class GpuBackend implements EngineBackend {
     const stateUsage = S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
     this.states = [this.res.buffer('nca state A', this.bytesPerState, stateUsage), this.res.buffer('nca state B', this.bytesPerState, stateUsage)];
     this.stage = this.res.buffer('nca stage input', this.bytesPerState, S);
-    const kUsage = S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
-    const k: KBuffer = { buffer: this.res.buffer('nca stage derivatives k', kStride * MAX_STAGES, kUsage), stride: kStride, bytes: this.bytesPerState };
-    this.k = k;
     this.fsalK = this.res.buffer('nca fsal k', this.bytesPerState, GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST);
-    this.field = new FieldKernel(ctx, model, k);
-    this.combine = new CombineKernel(ctx, k, 2 * MAX_STAGES);
+    this.field = new FieldKernel(ctx, model);
+    this.combine = new CombineKernel(ctx, kStride, 2 * MAX_STAGES);
     this.seeder = new SeedKernel(ctx, model.noiseLevel);
     this.checker = new CheckKernel(ctx, grid.divergenceBound);
     this.renderer = new RenderKernel(ctx, model.channels);
-    this.errorNorm = new ErrorNormKernel(ctx, k, model.channels * this.width * this.height);
+    this.errorNorm = new ErrorNormKernel(ctx, kStride, model.channels * this.width * this.height);
     device.addEventListener('uncapturederror', this.onError);
     void device.lost.then((info) => {
       if (this.destroyed && this.owner !== 'external') return;
@@ -127,7 +143,23 @@ export class GpuBackend implements EngineBackend {
     });
   }
 
+  /**
+   * Throws EngineConfigError when the k buffer for `plan`'s stages would exceed the device's
+   * maxStorageBufferBindingSize or maxBufferSize (EngineCore asks at creation and at setSolver,
+   * before queueing the plan).
+   */
+  checkPlan(plan: StepPlan): void {
+    const bytes = this.kStride * plan.stages;
+    if (bytes > this.maxBinding) {
+      throw new EngineConfigError(
+        'width',
+        `a ${this.width} x ${this.height} grid is too large for ${plan.tableau.name} on this device: its ${plan.stages} stages need ${mb(bytes)} of stage derivatives in one storage buffer, the device allows ${mb(this.maxBinding)} (maxStorageBufferBindingSize, maxBufferSize)`,
+      );
+    }
+  }
+
   setPlan(plan: StepPlan): void {
+    this.reserveStages(plan);
     this.combine.setPlan(plan);
     if (plan.adaptive) this.errorNorm.setTerms(plan.adaptive.error);
     this.plan = plan;
@@ -183,7 +215,7 @@ export class GpuBackend implements EngineBackend {
     void runAttempt(this.plan, this.encodeBackend(pass), this.k1Known ? 1 : 0);
     this.errorNorm.encode(pass, this.currentState(), this.nextState());
     pass.end();
-    if (adaptive.fsal) encoder.copyBufferToBuffer(this.k.buffer, (this.plan.stages - 1) * this.k.stride, this.fsalK, 0, this.bytesPerState);
+    if (adaptive.fsal) encoder.copyBufferToBuffer(this.kBuffer().buffer, (this.plan.stages - 1) * this.kStride, this.fsalK, 0, this.bytesPerState);
     this.errorNorm.copyOut(encoder);
     this.device.queue.submit([encoder.finish()]);
     this.k1Known = true;
@@ -211,7 +243,7 @@ export class GpuBackend implements EngineBackend {
     this.device.queue.submit([encoder.finish()]);
     this.k1Known = true;
     const state = await this.readPacked(this.currentState(), 0);
-    const k1 = await this.readPacked(this.k.buffer, 0);
+    const k1 = await this.readPacked(this.kBuffer().buffer, 0);
     return { state, k1 };
   }
 
@@ -223,7 +255,7 @@ export class GpuBackend implements EngineBackend {
     this.field.encode(pass, this.stage, 1);
     pass.end();
     this.device.queue.submit([encoder.finish()]);
-    return this.readPacked(this.k.buffer, this.k.stride);
+    return this.readPacked(this.kBuffer().buffer, this.kStride);
   }
 
   seed(seed: number): void {
@@ -333,7 +365,7 @@ export class GpuBackend implements EngineBackend {
   /** A command encoder that first puts an accepted FSAL step's last k into k[0]. */
   private encoder(label: string): GPUCommandEncoder {
     const encoder = this.device.createCommandEncoder({ label });
-    if (this.fsalPending) encoder.copyBufferToBuffer(this.fsalK, 0, this.k.buffer, 0, this.bytesPerState);
+    if (this.fsalPending) encoder.copyBufferToBuffer(this.fsalK, 0, this.kBuffer().buffer, 0, this.bytesPerState);
     this.fsalPending = false;
     return encoder;
   }
@@ -342,6 +374,36 @@ export class GpuBackend implements EngineBackend {
   private setStepDt(h: number): void {
     this.combine.setDt(new Float32Array(this.width * this.height).fill(h));
     this.dtIsUser = false;
+  }
+
+  /**
+   * Makes the k buffer hold `plan`'s stages: a larger buffer replaces the old one (destroyed;
+   * the kernels' bind groups on it dropped). Its contents need not survive: a new plan forgets
+   * k[0]. It never shrinks: the larger buffer has already been allocated once on this device,
+   * and a solver picked once tends to be picked again (the demo's select, a comparison), so
+   * freeing the extra slots would trade a few idle state-sized slots for a reallocation and new
+   * bind groups at each switch back.
+   */
+  private reserveStages(plan: StepPlan): void {
+    this.checkPlan(plan);
+    if (plan.stages <= this.kStages) return;
+    // The old buffer goes first, so the two are never held at once (work already submitted
+    // on it still completes: WebGPU frees a destroyed buffer after that work).
+    if (this.k) this.res.release(this.k.buffer);
+    const usage = GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
+    const buffer = this.res.buffer(`nca stage derivatives k (${plan.stages} stages)`, this.kStride * plan.stages, usage);
+    const k: KBuffer = { buffer, stride: this.kStride, bytes: this.bytesPerState };
+    this.k = k;
+    this.kStages = plan.stages;
+    this.field.setK(k);
+    this.combine.setK(k);
+    this.errorNorm.setK(k);
+  }
+
+  /** The k buffer (a plan is installed before any work). */
+  private kBuffer(): KBuffer {
+    if (!this.k) throw new Error('GpuBackend: no plan installed');
+    return this.k;
   }
 
   /** k[0] no longer holds f(state) (the state, the spacing or the plan changed). */

@@ -21,6 +21,11 @@ export class GpuResources {
     return b;
   }
 
+  /** Destroys one buffer of this engine now (a grown buffer's predecessor). */
+  release(buffer: GPUBuffer): void {
+    if (this.buffers.delete(buffer)) buffer.destroy();
+  }
+
   get live(): number {
     return this.buffers.size;
   }

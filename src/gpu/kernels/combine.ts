@@ -16,10 +16,12 @@ export class CombineKernel {
   private slots: number[] = [];
   /** The slot after the plan's: out = base + dt * k[0] (the trial Euler step of the adaptive solvers' starting step size). */
   private readonly eulerSlot: number;
+  private k: KBuffer | undefined;
 
+  /** `kStride`: bytes between two stages' k (the same in every k buffer of the engine). */
   constructor(
     private readonly ctx: KernelContext,
-    private readonly k: KBuffer,
+    private readonly kStride: number,
     maxCombines: number,
   ) {
     this.eulerSlot = maxCombines;
@@ -29,7 +31,7 @@ export class CombineKernel {
       width: ctx.width,
       height: ctx.height,
       n_terms: 1,
-      k_stride: k.stride / 16,
+      k_stride: kStride / 16,
       coef: [1, 0, 0, 0, 0, 0, 0, 0],
       stage: [0, 0, 0, 0, 0, 0, 0, 0],
     });
@@ -46,11 +48,17 @@ export class CombineKernel {
       if (op.terms.length > MAX_COMBINE_TERMS) throw new EngineConfigError('solver', `more than ${MAX_COMBINE_TERMS} terms in one combination`);
       const coef = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.coef ?? 0);
       const stage = Array.from({ length: MAX_COMBINE_TERMS }, (_, t) => op.terms[t]?.stage ?? 0);
-      const params = encodeParams('combine', { width: this.ctx.width, height: this.ctx.height, n_terms: op.terms.length, k_stride: this.k.stride / 16, coef, stage });
+      const params = encodeParams('combine', { width: this.ctx.width, height: this.ctx.height, n_terms: op.terms.length, k_stride: this.kStride / 16, coef, stage });
       this.ctx.device.queue.writeBuffer(this.params, slot * UNIFORM_SLOT, params);
       slot++;
     }
     this.slots = slots;
+  }
+
+  /** The k buffer to read (a new one drops the bind groups of the old). */
+  setK(k: KBuffer): void {
+    this.k = k;
+    this.groups.clear();
   }
 
   /** dt as a validated H x W map. */
@@ -69,6 +77,8 @@ export class CombineKernel {
   }
 
   private encodeSlot(pass: GPUComputePassEncoder, slot: number, base: GPUBuffer, out: GPUBuffer): void {
+    const k = this.k;
+    if (!k) throw new Error('CombineKernel: no k buffer (setK first)');
     const group = this.groups.get([slot, base, out], () =>
       this.ctx.device.createBindGroup({
         label: `nca combine slot ${slot} ${base.label} -> ${out.label}`,
@@ -76,7 +86,7 @@ export class CombineKernel {
         entries: entries('combine', {
           params: { buffer: this.params, offset: slot * UNIFORM_SLOT, size: KERNELS.combine.params.size },
           base: { buffer: base },
-          k: { buffer: this.k.buffer },
+          k: { buffer: k.buffer },
           dt: { buffer: this.dt },
           out: { buffer: out },
         }),

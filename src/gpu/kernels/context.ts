@@ -11,7 +11,11 @@ export interface KernelContext {
   readonly workgroup: readonly [number, number];
 }
 
-/** The derivative buffer: the stages' k, `stride` bytes apart (a binding offset must be aligned). */
+/**
+ * The derivative buffer: the stages' k, `stride` bytes apart (a binding offset must be
+ * aligned). The backend replaces it by a larger one when a plan with more stages is
+ * installed (the stride stays), through each kernel's setK.
+ */
 export interface KBuffer {
   readonly buffer: GPUBuffer;
   readonly stride: number;
@@ -43,6 +47,12 @@ export class BindGroupCache {
       this.groups.set(key, g);
     }
     return g;
+  }
+
+  /** Forgets every group (one of their buffers was replaced). */
+  clear(): void {
+    this.groups.clear();
+    this.ids.clear();
   }
 
   private id(b: GPUBuffer): number {

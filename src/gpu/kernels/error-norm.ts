@@ -21,10 +21,12 @@ export class ErrorNormKernel {
   private coef: number[] = [];
   private stage: number[] = [];
   private terms = 0;
+  private k: KBuffer | undefined;
 
+  /** `kStride`: bytes between two stages' k; `values`: C H W. */
   constructor(
     private readonly ctx: KernelContext,
-    private readonly k: KBuffer,
+    private readonly kStride: number,
     private readonly values: number,
   ) {
     const [wx, wy] = ctx.workgroup;
@@ -46,6 +48,12 @@ export class ErrorNormKernel {
     this.terms = terms.length;
   }
 
+  /** The k buffer to read (a new one drops the bind groups of the old). */
+  setK(k: KBuffer): void {
+    this.k = k;
+    this.groups.clear();
+  }
+
   /** Writes this attempt's step size and tolerances; call before submitting the pass that encodes it. */
   setStep(h: number, rtol: number, atol: number): void {
     const { width, height } = this.ctx;
@@ -53,7 +61,7 @@ export class ErrorNormKernel {
       width,
       height,
       n_terms: this.terms,
-      k_stride: this.k.stride / 16,
+      k_stride: this.kStride / 16,
       coef: this.coef,
       stage: this.stage,
       h,
@@ -66,11 +74,13 @@ export class ErrorNormKernel {
 
   /** Both passes, y0 the state before the attempt, y1 the proposal. */
   encode(pass: GPUComputePassEncoder, y0: GPUBuffer, y1: GPUBuffer): void {
+    const k = this.k;
+    if (!k) throw new Error('ErrorNormKernel: no k buffer (setK first)');
     const group = this.groups.get([y0, y1], () =>
       this.ctx.device.createBindGroup({
         label: `nca error norm ${y0.label} ${y1.label}`,
         layout: this.ctx.pipelines.layouts.errnorm,
-        entries: entries('errnorm', { params: { buffer: this.params }, y0: { buffer: y0 }, y1: { buffer: y1 }, k: { buffer: this.k.buffer }, partial: { buffer: this.partial } }),
+        entries: entries('errnorm', { params: { buffer: this.params }, y0: { buffer: y0 }, y1: { buffer: y1 }, k: { buffer: k.buffer }, partial: { buffer: this.partial } }),
       }),
     );
     dispatchCells(this.ctx, pass, this.ctx.pipelines.compute('errnorm'), group);

@@ -12,11 +12,11 @@ export class FieldKernel {
   private readonly w2t: GPUBuffer;
   private readonly spacing: GPUBuffer;
   private readonly groups = new BindGroupCache();
+  private k: KBuffer | undefined;
 
   constructor(
     private readonly ctx: KernelContext,
     model: NcaModel,
-    private readonly k: KBuffer,
   ) {
     const S = GPUBufferUsage.STORAGE;
     this.params = uniformBuffer(ctx, 'nca field params', 16);
@@ -34,7 +34,15 @@ export class FieldKernel {
     this.ctx.device.queue.writeBuffer(this.spacing, 0, interleave2(inv(dx, 'dx'), inv(dy, 'dy')));
   }
 
+  /** The k buffer to write (a new one drops the bind groups of the old). */
+  setK(k: KBuffer): void {
+    this.k = k;
+    this.groups.clear();
+  }
+
   encode(pass: GPUComputePassEncoder, input: GPUBuffer, stage: number): void {
+    const k = this.k;
+    if (!k) throw new Error('FieldKernel: no k buffer (setK first)');
     const group = this.groups.get([input, stage], () =>
       this.ctx.device.createBindGroup({
         label: `nca field ${input.label} -> k${stage}`,
@@ -46,7 +54,7 @@ export class FieldKernel {
           b1: { buffer: this.b1 },
           w2t: { buffer: this.w2t },
           spacing: { buffer: this.spacing },
-          k_out: { buffer: this.k.buffer, offset: stage * this.k.stride, size: this.k.bytes },
+          k_out: { buffer: k.buffer, offset: stage * k.stride, size: k.bytes },
         }),
       }),
     );
