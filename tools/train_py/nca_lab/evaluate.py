@@ -478,31 +478,15 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _point_rows(it: _Loaded, solver: str, dt: float | None, res: PointResult, cfg: EvalConfig) -> list[dict]:
-    if dt is None:  # an adaptive solver: steps = accepted steps, and the step-size record
-        return [
-            {
-                "model": it.label,
-                "texture": it.target_path.stem,
-                "train_solver": it.meta.get("solver"),
-                "train_dt": it.meta.get("dt"),
-                "test_solver": solver,
-                "dt": None,
-                "run": r,
-                "seed": cfg.seed + r,
-                "steps": st["accepted"],
-                "diverged": res.diverged_time[r] is not None,
-                "diverged_time": res.diverged_time[r],
-                "score": None if math.isnan(res.scores[r]) else res.scores[r],
-                "max_abs": res.max_abs[r],
-                "rtol": cfg.rtol,
-                "atol": cfg.atol,
-                "rejected_steps": st["rejected"],
-                "dt_median": st["dt_median"],
-                "dt_min": st["dt_min"],
-                "dt_max": st["dt_max"],
-            }
-            for r, st in enumerate(res.steps or [])
-        ]
+    """One row per run; an adaptive solver (dt None) counts accepted steps and adds its step-size record."""
+    if dt is None:
+        extras = [
+            {"steps": st["accepted"], "rtol": cfg.rtol, "atol": cfg.atol, "rejected_steps": st["rejected"],
+             "dt_median": st["dt_median"], "dt_min": st["dt_min"], "dt_max": st["dt_max"]}
+            for st in res.steps or []
+        ]  # fmt: skip
+    else:
+        extras = [{"steps": max(1, round(cfg.horizon / dt))} for _ in range(cfg.runs)]
     return [
         {
             "model": it.label,
@@ -513,13 +497,14 @@ def _point_rows(it: _Loaded, solver: str, dt: float | None, res: PointResult, cf
             "dt": dt,
             "run": r,
             "seed": cfg.seed + r,
-            "steps": max(1, round(cfg.horizon / dt)),
+            "steps": extra["steps"],
             "diverged": res.diverged_time[r] is not None,
             "diverged_time": res.diverged_time[r],
             "score": None if math.isnan(res.scores[r]) else res.scores[r],
             "max_abs": res.max_abs[r],
+            **{k: v for k, v in extra.items() if k != "steps"},
         }
-        for r in range(cfg.runs)
+        for r, extra in enumerate(extras)
     ]
 
 
