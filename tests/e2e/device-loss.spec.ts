@@ -1,5 +1,5 @@
 import { expect, type Page, test } from '@playwright/test';
-import { autocorrelation, demoPixels, hook, MODEL_URL, meanAbsDiff, openDemo, WIDGET_PAGE } from './helpers.js';
+import { addWidgets, autocorrelation, demoPixels, hook, MODEL_URL, meanAbsDiff, openDemo } from './helpers.js';
 
 // A lost GPU device (GPUDevice.destroy() on the engines' shared device, what a driver reset
 // or a GPU process crash does to a page): the demo and the widget say so once, recover by
@@ -133,24 +133,6 @@ interface WidgetView {
   events: string[];
 }
 
-/** Adds WebGPU widgets that log their events into data-events. */
-async function addGpuWidgets(page: Page, attrs: Record<string, string>[]): Promise<void> {
-  await page.goto(WIDGET_PAGE);
-  await page.waitForFunction(() => customElements.get('noise-nca') !== undefined);
-  await page.evaluate((list) => {
-    for (const [i, a] of list.entries()) {
-      const el = document.createElement('noise-nca');
-      el.id = `w${i}`;
-      const events: string[] = [];
-      (el as unknown as { events: string[] }).events = events;
-      for (const type of ['nca-ready', 'nca-error', 'nca-devicelost', 'nca-diverged'])
-        el.addEventListener(type, (e) => events.push(`${type}${(e as CustomEvent<{ recovered?: boolean }>).detail.recovered ? ' recovered' : ''}`));
-      for (const [k, v] of Object.entries(a)) el.setAttribute(k, v);
-      document.body.append(el);
-    }
-  }, attrs);
-}
-
 const widget = (page: Page, id: string): Promise<WidgetView> =>
   page.locator(id).evaluate((el) => {
     const w = el as HTMLElement & { state: string; steps: number; engine?: { backend: string }; events: string[] };
@@ -169,10 +151,14 @@ const loseUnderWidget = (page: Page, id: string, seed: string): Promise<void> =>
 test('widget: after a device loss both widgets recover on WebGPU; seed and clicks work during and after; nothing reaches the host page', async ({ page }) => {
   const t = await watch(page);
   const euler = '/tests/e2e/fixtures/models/bubbly_0101-euler/model.json';
-  await addGpuWidgets(page, [
-    { src: euler, size: '32', backend: 'webgpu', solver: 'euler', seed: '1', 'steps-per-frame': '2' },
-    { src: MODEL_URL, size: '32', backend: 'webgpu', solver: 'rk4' },
-  ]);
+  await addWidgets(
+    page,
+    [
+      { src: euler, size: '32', backend: 'webgpu', solver: 'euler', seed: '1', 'steps-per-frame': '2' },
+      { src: MODEL_URL, size: '32', backend: 'webgpu', solver: 'rk4' },
+    ],
+    true,
+  );
   for (const id of ['#w0', '#w1']) await expect(page.locator(id)).toHaveAttribute('state', 'running', { timeout: 60_000 });
   await expect.poll(async () => (await widget(page, '#w0')).steps, { timeout: 30_000 }).toBeGreaterThan(4);
   const errorsBefore = t.errors.length;
@@ -222,7 +208,7 @@ test('widget: when neither a new device nor the CPU engine can be had it shows t
     delete model.files['onnx_sha256'];
     await route.fulfill({ response, json: model });
   });
-  await addGpuWidgets(page, [{ src: noOnnx, size: '32', backend: 'webgpu', solver: 'rk4' }]);
+  await addWidgets(page, [{ src: noOnnx, size: '32', backend: 'webgpu', solver: 'rk4' }], true);
   await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
   await page.evaluate(() => {
     const gpu = navigator.gpu as GPU & { realRequestAdapter?: GPU['requestAdapter'] };

@@ -137,3 +137,26 @@ export async function setRange(page: Page, selector: string, value: number): Pro
 export function hook<T, A = null>(page: Page, fn: (h: DemoHook, arg: A) => T | Promise<T>, arg?: A): Promise<T> {
   return page.evaluate(`(async () => { const h = window.ncaDemo; return (${fn.toString()})(h, ${JSON.stringify(arg ?? null)}); })()`) as Promise<T>;
 }
+
+/** The widget events addWidgets can log, into each element's `events` ('nca-ready recovered' after a recovery). */
+export const WIDGET_EVENTS = ['nca-ready', 'nca-error', 'nca-devicelost', 'nca-diverged'] as const;
+
+/** Adds <noise-nca> elements w0, w1, ... with these attributes to the widget test page; logEvents: record WIDGET_EVENTS on each. */
+export async function addWidgets(page: Page, attrs: Record<string, string>[], logEvents = false): Promise<void> {
+  await page.goto(WIDGET_PAGE);
+  await page.waitForFunction(() => customElements.get('noise-nca') !== undefined);
+  await page.evaluate(
+    ([list, types]) => {
+      for (const [i, a] of list.entries()) {
+        const el = document.createElement('noise-nca');
+        el.id = `w${i}`;
+        const events: string[] = [];
+        (el as unknown as { events: string[] }).events = events;
+        for (const type of types) el.addEventListener(type, (e) => events.push(`${type}${(e as CustomEvent<{ recovered?: boolean }>).detail.recovered ? ' recovered' : ''}`));
+        for (const [k, v] of Object.entries(a)) el.setAttribute(k, v);
+        document.body.append(el);
+      }
+    },
+    [attrs, logEvents ? [...WIDGET_EVENTS] : []] as const,
+  );
+}

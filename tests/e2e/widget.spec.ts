@@ -1,6 +1,6 @@
 import { readFileSync } from 'node:fs';
 import { expect, type Page, test } from '@playwright/test';
-import { captureErrors, MODEL_URL, STATIC, stateAutocorrelation, WIDGET_PAGE } from './helpers.js';
+import { addWidgets, captureErrors, MODEL_URL, STATIC, stateAutocorrelation } from './helpers.js';
 
 // The <noise-nca> custom element, from the built module (dist/widget/noise-nca.js).
 
@@ -16,20 +16,6 @@ const info = (page: Page, selector: string): Promise<WidgetInfo> =>
     const w = el as HTMLElement & { state: string; steps: number; engine?: { backend: string }; error?: string };
     return { state: w.state, steps: w.steps, backend: w.engine?.backend, error: w.error };
   });
-
-/** Adds <noise-nca> elements with these attributes to the test page. */
-async function addWidgets(page: Page, attrs: Record<string, string>[]): Promise<void> {
-  await page.goto(WIDGET_PAGE);
-  await page.waitForFunction(() => customElements.get('noise-nca') !== undefined);
-  await page.evaluate((list) => {
-    for (const [i, a] of list.entries()) {
-      const el = document.createElement('noise-nca');
-      el.id = `w${i}`;
-      for (const [k, v] of Object.entries(a)) el.setAttribute(k, v);
-      document.body.append(el);
-    }
-  }, attrs);
-}
 
 test('the example page: one script tag, two widgets; the RK4-trained model grows under RK4 and diverges under Euler', async ({ page }) => {
   const errors = captureErrors(page);
