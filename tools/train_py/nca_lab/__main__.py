@@ -15,7 +15,7 @@ COMMANDS = {
     "quality": "quality",
     "bench-train": "bench_train",
     "bench-eval": "bench_eval",
-    "digest": "digest",
+    "migrate": "migrate",
 }
 
 

@@ -3,7 +3,9 @@ the tableaux, noise test vectors, and PyTorch states after k steps of every solv
 and grid spacings, for the default Laplacian split (golden/) and, at dx != dy where it differs,
 the noise-nca one. The adaptive solvers apart (adaptive.json: the embedded pairs and the
 controller; golden-adaptive/: a shipped model grown by bs3 and dopri5 for a few accepted steps,
-with every attempt's dt and error norm), so the fixed-step files stay as they are."""
+with every attempt's dt and error norm), so the fixed-step files stay as they are. A few golden/
+cases turn the perception (an angle, or an alignment's angle map), and alignment.json holds
+alignment.perception_angles on small grids, for src/alignment.ts."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .alignment import ALIGNMENTS, MAX_ROTATION_DEGREES, perception_angles
 from .evaluate import DEFAULT_DIVERGENCE_BOUND
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, MODEL_LIMITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
@@ -28,9 +31,12 @@ PCG_INPUTS = [0, 1, 2, 3, 255, 256, 12345, 2**31 - 1, 2**31, 2**32 - 2, 2**32 - 
 NOISE_CASES = [(0, 4, 5, 12, 1.0), (2**32 - 1, 3, 7, 3, 0.37), (42, 16, 16, 12, 1.0), (123456789, 9, 11, 16, 2.5)]
 # (solver, dt, dx, dy) with dx != dy, where the Laplacian splits differ; "map" is a per-pixel map.
 ANISOTROPIC = [("euler", 0.5, 1.0, 2.0), ("rk4", 0.5, 1.5, 0.75), ("heun", 0.5, "map", "map"), ("rk4", 1.0, "map", "map")]
+# (solver, dt, dx, dy, angle) with the perception turned: angle in radians, or (alignment, rotation
+# in degrees) for perception_angles' map on the golden grid; "map" spacings as above.
+ROTATED = [("rk4", 1.0, 1.0, 1.0, 0.7), ("euler", 0.5, 1.0, 1.0, ("polar", 30.0)), ("heun", 0.5, "map", 1.0, ("bipolar", -135.0))]
 # folder -> (Laplacian split, cases): one model per split, same weights.
 GOLDEN_SETS = {
-    "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC),
+    "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC + ROTATED),
     "golden-noise-nca": ("noise-nca", ANISOTROPIC),
 }
 
@@ -151,16 +157,44 @@ def _spacing_map(scale: float, phase: float) -> torch.Tensor:
     return (scale * (1.0 + 0.25 * torch.sin(2 * np.pi * x / GOLDEN_WIDTH + phase) * torch.cos(2 * np.pi * y / GOLDEN_HEIGHT)))[None, None]
 
 
+def golden_angle(angle: float | tuple[str, float]) -> float | torch.Tensor:
+    """A ROTATED case's angle: radians as given, or perception_angles' map [1, 1, H, W] on the golden grid."""
+    if isinstance(angle, tuple):
+        return perception_angles(angle[0], angle[1], GOLDEN_HEIGHT, GOLDEN_WIDTH)[None, None]
+    return angle
+
+
 def golden_cases(model: NoiseNCA, initial: torch.Tensor, settings: list[tuple]) -> list[dict]:
     cases = []
-    for solver, dt, dx, dy in settings:
+    for solver, dt, dx, dy, *angle in settings:
         dx_t = _spacing_map(1.0, 0.0) if dx == "map" else dx
         dy_t = _spacing_map(1.5, 1.0) if dy == "map" else dy
+        angle_t = golden_angle(angle[0]) if angle else 0.0
         with torch.no_grad():
-            s = model.rollout(initial, TABLEAUX[solver], dt, GOLDEN_STEPS, dx=dx_t, dy=dy_t)
+            s = model.rollout(initial, TABLEAUX[solver], dt, GOLDEN_STEPS, dx=dx_t, dy=dy_t, angle=angle_t)
         enc = lambda v: {"map": encode_f32(v[0, 0])} if torch.is_tensor(v) else v  # noqa: E731
-        cases.append({"solver": solver, "dt": dt, "steps": GOLDEN_STEPS, "dx": enc(dx_t), "dy": enc(dy_t), "state": encode_f32(s[0].contiguous())})
+        case = {"solver": solver, "dt": dt, "steps": GOLDEN_STEPS, "dx": enc(dx_t), "dy": enc(dy_t)}
+        if angle:  # omitted means 0: the cases of before the angle stay as they were
+            case["angle"] = enc(angle_t)
+        cases.append({**case, "state": encode_f32(s[0].contiguous())})
     return cases
+
+
+# alignment.json: perception_angles on small grids, odd and non-square ones included; (5, 6) puts
+# both bipolar poles on cell centres, (5, 7) and (9, 9) the polar centre.
+ALIGNMENT_GRIDS = [(5, 7), (6, 8), (9, 9), (5, 6)]  # (height, width)
+ALIGNMENT_ROTATIONS = [0.0, 30.0, -135.0]
+
+
+def alignment_cases() -> dict:
+    cases = []
+    for alignment in ALIGNMENTS:
+        for h, w in ALIGNMENT_GRIDS:
+            for deg in ALIGNMENT_ROTATIONS:
+                a = perception_angles(alignment, deg, h, w)
+                angle = {"map": encode_f32(a)} if torch.is_tensor(a) else a
+                cases.append({"alignment": alignment, "rotation_degrees": deg, "height": h, "width": w, "angle": angle})
+    return {"version": 1, "alignments": list(ALIGNMENTS), "max_rotation_degrees": MAX_ROTATION_DEGREES, "cases": cases}
 
 
 def write_fixtures(out: str | Path) -> list[Path]:
@@ -177,6 +211,7 @@ def write_fixtures(out: str | Path) -> list[Path]:
         for seed, h, w, c, nl in NOISE_CASES
     ]
     written.append(_write(out / "noise_vectors.json", {"version": 1, "pcg": pcg, "states": states}))
+    written.append(_write(out / "alignment.json", alignment_cases()))
 
     for folder, (split, settings) in GOLDEN_SETS.items():
         written += _write_golden(out / folder, golden_model(split), settings)

@@ -43,6 +43,9 @@ def raw_stencils(split: str = "separable") -> torch.Tensor:
 
 
 Spacing = float | torch.Tensor  # a scalar, or a per-pixel map broadcastable to [B, 1, H, W]
+# The perception angle in radians (docs/method.md, "Rotation and alignment of the perception"):
+# a scalar, or a per-pixel map broadcastable to [B, 1, H, W] (alignment.perception_angles builds one).
+Angle = float | torch.Tensor
 
 # The browser loader's limits on a model (src/model.ts MODEL_LIMITS and its noise_level check;
 # tests/test_constants.py compares the two). Every model built here lies inside them, so no
@@ -86,10 +89,22 @@ class NCAConfig:
         return asdict(self)
 
 
-def perception_stencils(dx: float = 1.0, dy: float = 1.0, split: str = "separable") -> torch.Tensor:
-    """The four 3x3 stencils [id, sobel_x/dx, sobel_y/dy, laplacian] for scalar spacings."""
+def perception_stencils(dx: float = 1.0, dy: float = 1.0, split: str = "separable", angle: float = 0.0) -> torch.Tensor:
+    """The four 3x3 stencils [id, sobel_x/dx, sobel_y/dy, laplacian] for scalar spacings (float32);
+    at a non-zero angle the two Sobel stencils are rotated (rotated_stencils)."""
+    if angle != 0.0:
+        return rotated_stencils(dx, dy, angle, split).float()
     id_, sx, sy, lx, ly = raw_stencils(split)
     return torch.stack([id_, sx / dx, sy / dy, lx / dx**2 + ly / dy**2])
+
+
+def rotated_stencils(dx: float, dy: float, angle: float, split: str = "separable") -> torch.Tensor:
+    """The four stencils at a scalar angle, in float64: the rotated features are linear in the raw
+    Sobel results, so sx' = (c/dx) SX - (s/dy) SY and sy' = (s/dx) SX + (c/dy) SY are stencils too,
+    and a rotated field keeps the fast path. float64 so a double model is not rounded to float32."""
+    id_, sx, sy, lx, ly = raw_stencils(split).double()
+    c, s = math.cos(angle), math.sin(angle)
+    return torch.stack([id_, sx * (c / dx) - sy * (s / dy), sx * (s / dx) + sy * (c / dy), lx / dx**2 + ly / dy**2])
 
 
 def circular_pad(x: torch.Tensor) -> torch.Tensor:
@@ -108,55 +123,67 @@ class NoiseNCA(nn.Module):
         nn.init.zeros_(self.w2.weight)  # start from the identity dynamics ds/dt = 0
         self.register_buffer("_unit_stencils", self._grouped(self._stencils()), persistent=False)
 
-    def _stencils(self, dx: float = 1.0, dy: float = 1.0) -> torch.Tensor:
-        return perception_stencils(dx, dy, self.config.laplacian_split)
+    def _stencils(self, dx: float = 1.0, dy: float = 1.0, angle: float = 0.0) -> torch.Tensor:
+        # angle 0 keeps the float32 stencils of before the angle existed: bit-identical results.
+        if angle == 0.0:
+            return perception_stencils(dx, dy, self.config.laplacian_split)
+        return rotated_stencils(dx, dy, angle, self.config.laplacian_split)
+
+    def _scalar_weight(self, s: torch.Tensor, dx: float, dy: float, angle: float) -> torch.Tensor:
+        """The grouped stencils for scalar spacings and angle (the cached unit ones when they apply)."""
+        if dx == 1.0 and dy == 1.0 and angle == 0.0:
+            return self._unit_stencils
+        return self._grouped(self._stencils(dx, dy, angle)).to(s)
 
     def _grouped(self, stencils: torch.Tensor) -> torch.Tensor:
         # One grouped convolution does all channels at once: output 4c+f = filter f on channel c.
         return stencils.repeat(self.config.channels, 1, 1).unsqueeze(1)
 
-    def perceive(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
-        """Perception features [B, 4C, H, W] in channel-major order (4c + f)."""
+    def perceive(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0, angle: Angle = 0.0) -> torch.Tensor:
+        """Perception features [B, 4C, H, W] in channel-major order (4c + f). At a non-zero angle the
+        Sobel pair is read in a frame turned by it, after the spacing (docs/method.md):
+        sx' = cos * gx - sin * gy, sy' = sin * gx + cos * gy."""
         c = self.config.channels
         padded = circular_pad(s)
-        if not torch.is_tensor(dx) and not torch.is_tensor(dy):
-            weight = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)
-            return F.conv2d(padded, weight, groups=c)
-        # Per-pixel spacings: the raw stencils, then scale and combine per pixel.
+        if not any(torch.is_tensor(v) for v in (dx, dy, angle)):
+            return F.conv2d(padded, self._scalar_weight(s, dx, dy, angle), groups=c)
+        # Per-pixel spacings or angle: the raw stencils, then scale, rotate and combine per pixel.
         b, _, h, w = s.shape
         raw = F.conv2d(padded, raw_stencils(self.config.laplacian_split).to(s).repeat(c, 1, 1).unsqueeze(1), groups=c).view(b, c, 5, h, w)
         inv_dx = 1.0 / torch.as_tensor(dx, dtype=s.dtype).expand(b, 1, h, w)
         inv_dy = 1.0 / torch.as_tensor(dy, dtype=s.dtype).expand(b, 1, h, w)
-        feats = torch.stack(
-            [
-                raw[:, :, 0],
-                raw[:, :, 1] * inv_dx,
-                raw[:, :, 2] * inv_dy,
-                raw[:, :, 3] * inv_dx**2 + raw[:, :, 4] * inv_dy**2,
-            ],
-            dim=2,
-        )
+        gx, gy = raw[:, :, 1] * inv_dx, raw[:, :, 2] * inv_dy
+        if torch.is_tensor(angle) or angle != 0.0:  # angle 0 leaves gx, gy as they are (bit-identical)
+            if torch.is_tensor(angle):
+                angle = torch.as_tensor(angle, dtype=s.dtype, device=s.device).expand(b, 1, h, w)
+                cos, sin = torch.cos(angle), torch.sin(angle)
+            else:
+                cos, sin = math.cos(angle), math.sin(angle)
+            gx, gy = cos * gx - sin * gy, sin * gx + cos * gy
+        feats = torch.stack([raw[:, :, 0], gx, gy, raw[:, :, 3] * inv_dx**2 + raw[:, :, 4] * inv_dy**2], dim=2)
         return feats.reshape(b, c * FEATURES_PER_CHANNEL, h, w)
 
-    def field(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
-        """ds/dt = W2 . relu(W1 . perc(s) + b1); the fast path for scalar spacings (see fast_field)."""
-        if torch.is_tensor(dx) or torch.is_tensor(dy):
-            return self.field_reference(s, dx, dy)
+    def field(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0, angle: Angle = 0.0) -> torch.Tensor:
+        """ds/dt = W2 . relu(W1 . perc(s) + b1); the fast path for scalar spacings and angle (see fast_field)."""
+        if any(torch.is_tensor(v) for v in (dx, dy, angle)):
+            return self.field_reference(s, dx, dy, angle)
         c, h = self.config.channels, self.config.hidden
-        stencils = self._unit_stencils if dx == 1.0 and dy == 1.0 else self._grouped(self._stencils(dx, dy)).to(s)
+        stencils = self._scalar_weight(s, dx, dy, angle)
         return fast_field(s, stencils, self.w1.weight.view(1, h, 4 * c), self.w1.bias.view(1, h), self.w2.weight.view(1, c, h))
 
-    def field_reference(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
+    def field_reference(self, s: torch.Tensor, dx: Spacing = 1.0, dy: Spacing = 1.0, angle: Angle = 0.0) -> torch.Tensor:
         """The same field through plain autograd modules: the readable definition, and the baseline."""
-        return self.w2(torch.relu(self.w1(self.perceive(s, dx, dy))))
+        return self.w2(torch.relu(self.w1(self.perceive(s, dx, dy, angle))))
 
-    def step(self, s: torch.Tensor, tableau: Tableau, dt: float, dx: Spacing = 1.0, dy: Spacing = 1.0) -> torch.Tensor:
-        return rk_step(lambda _t, y: self.field(y, dx, dy), s, 0.0, dt, tableau)
+    def step(self, s: torch.Tensor, tableau: Tableau, dt: float, dx: Spacing = 1.0, dy: Spacing = 1.0, angle: Angle = 0.0) -> torch.Tensor:
+        return rk_step(lambda _t, y: self.field(y, dx, dy, angle), s, 0.0, dt, tableau)
 
-    def rollout(self, s: torch.Tensor, tableau: Tableau, dt: float, steps: int, **spacing: Spacing) -> torch.Tensor:
+    def rollout(
+        self, s: torch.Tensor, tableau: Tableau, dt: float, steps: int, *, dx: Spacing = 1.0, dy: Spacing = 1.0, angle: Angle = 0.0
+    ) -> torch.Tensor:
         s = s.contiguous(memory_format=torch.channels_last)  # the layout fast_field keeps
         for _ in range(steps):
-            s = self.step(s, tableau, dt, **spacing)
+            s = self.step(s, tableau, dt, dx, dy, angle)
         return s
 
     def seed(self, seed: int, batch: int, height: int, width: int) -> torch.Tensor:

@@ -321,35 +321,3 @@ def load_model_file(path: str | Path) -> tuple[NoiseNCA, dict]:
     except ModelFormatError as e:
         raise ModelFormatError(f"{p}: {e}") from None
 
-
-def record_onnx_digest(folder: str | Path) -> str:
-    """Records field.onnx's SHA-256 in model.json (files.onnx_sha256) for a folder exported before the
-    digest existed: "added", "current" (nothing written) or "no onnx". Idempotent. The file is first
-    checked to be exactly the graph model.json's weights give (field.onnx is deterministic), so no
-    stale or corrupted file is ever blessed; model.json is replaced atomically."""
-    from .onnx_field import field_onnx_bytes
-
-    folder = Path(folder)
-    path = folder / "model.json"
-    load_model_file(path)  # the loader's checks, size caps included
-    doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
-    files = doc.get("files") or {}
-    if files.get("onnx") is None:
-        return "no onnx"
-    onnx_path = folder / check_file_ref(files["onnx"], "files.onnx")
-    if onnx_path.stat().st_size > FILE_LIMITS["max_onnx_bytes"]:
-        raise ModelFormatError(f"{onnx_path} is {onnx_path.stat().st_size} bytes; the loader reads at most {FILE_LIMITS['max_onnx_bytes']}")
-    onnx = onnx_path.read_bytes()
-    model, _ = load_model_document(doc)
-    if onnx != field_onnx_bytes(model):
-        raise ModelFormatError(f"{onnx_path} is not the field graph of {path}'s weights; re-export the model (nca-export {folder} --out {folder})")
-    digest = onnx_digest(onnx)
-    if files.get(ONNX_DIGEST) == digest:
-        return "current"
-    rest = {k: v for k, v in files.items() if k not in ("onnx", ONNX_DIGEST)}
-    doc["files"] = {"onnx": files["onnx"], ONNX_DIGEST: digest, **rest}
-    text = model_text(doc)
-    tmp = folder / f".model.json.{os.getpid()}.tmp"
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return "added"

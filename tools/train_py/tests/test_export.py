@@ -12,7 +12,7 @@ import torch
 from nca_lab.checkpoint_import import CheckpointError, load_any_model, model_from_state_dict
 from nca_lab.manifest import update_manifest
 from nca_lab.model_format import ModelFormatError, load_model_document, load_model_file, model_document, with_laplacian_split
-from nca_lab.onnx_field import write_field_onnx
+from nca_lab.onnx_field import field_onnx_bytes, write_field_onnx
 from conftest import REPO, active_model
 
 
@@ -65,8 +65,18 @@ def test_malformed_model_file(tmp_path):
         load_model_file(p)
 
 
-@pytest.mark.parametrize("spacing,split", [("unit", "separable"), ("scalar", "separable"), ("map", "separable"), ("map_and_scalar", "separable"), ("scalar", "noise-nca"), ("map", "noise-nca")])
-def test_onnx_field_matches_pytorch(tmp_path, spacing, split):
+@pytest.mark.parametrize(
+    "spacing,split,angle",
+    [
+        ("unit", "separable", None), ("scalar", "separable", None), ("map", "separable", None), ("map_and_scalar", "separable", None),
+        ("scalar", "noise-nca", None), ("map", "noise-nca", None),
+        ("unit", "separable", 0.7), ("scalar", "separable", -2.4), ("unit", "separable", "map"), ("map", "separable", "map"),
+        ("map_and_scalar", "noise-nca", "map"), ("map", "separable", 1.1), ("scalar", "separable", "batch map"),
+    ],
+)  # fmt: skip
+def test_onnx_field_matches_pytorch(tmp_path, spacing, split, angle):
+    """field.onnx (run by onnxruntime) is model.field, for scalar and per-pixel spacings and angles
+    (None: the angle input at 0, which must give what the pre-angle graph gave, bit for bit)."""
     m = with_laplacian_split(active_model(), split)
     write_field_onnx(m, tmp_path / "f.onnx")
     sess = ort.InferenceSession(str(tmp_path / "f.onnx"))
@@ -77,11 +87,21 @@ def test_onnx_field_matches_pytorch(tmp_path, spacing, split):
     else:
         v = (1.0, 1.0) if spacing == "unit" else (0.7, 1.6)
         dx, dy = torch.full((1, 1, 1, 1), v[0]), torch.full((1, 1, 1, 1), v[1])
-    out = sess.run(["ds"], {"state": s.numpy(), "inv_dx": (1 / dx).numpy(), "inv_dy": (1 / dy).numpy()})[0]
+    gen = torch.Generator().manual_seed(5)
+    if angle in ("map", "batch map"):
+        ang = torch.rand(2 if angle == "batch map" else 1, 1, 20, 28, generator=gen) * 7 - 3.5
+    else:
+        ang = torch.full((1, 1, 1, 1), angle or 0.0)
+    feeds = {"state": s.numpy(), "inv_dx": (1 / dx).numpy(), "inv_dy": (1 / dy).numpy(), "angle": ang.numpy()}
+    out = sess.run(["ds"], feeds)[0]
     with torch.no_grad():
         maps = spacing.startswith("map")
-        ref = m.field(s, dx if maps else float(dx), dy.expand(1, 1, 20, 28) if maps else float(dy))
+        ref = m.field(s, dx if maps else float(dx), dy.expand(1, 1, 20, 28) if maps else float(dy), ang if isinstance(angle, str) else float(ang))
     assert np.abs(out - ref.numpy()).max() < 1e-5
+    if angle is None:  # at angle 0 the graph computes what the one before the angle input did
+        old = ort.InferenceSession(field_onnx_bytes(m, angle_input=False))
+        del feeds["angle"]
+        assert np.array_equal(old.run(["ds"], feeds)[0], out)
 
 
 def official_state_dict(channels=12, hidden=96):
@@ -156,7 +176,7 @@ def test_committed_fixtures_are_what_the_generator_writes(tmp_path):
     from nca_lab.fixtures import write_fixtures
 
     write_fixtures(tmp_path)
-    for rel in ("tableaux.json", "noise_vectors.json"):
+    for rel in ("tableaux.json", "noise_vectors.json", "alignment.json"):
         assert json.loads((tmp_path / rel).read_text()) == json.loads((REPO / "tests/fixtures" / rel).read_text()), rel
     for folder, split in (("golden", "separable"), ("golden-noise-nca", "noise-nca")):
         assert json.loads((REPO / "tests/fixtures" / folder / "model.json").read_text())["laplacian_split"] == split
@@ -164,4 +184,5 @@ def test_committed_fixtures_are_what_the_generator_writes(tmp_path):
         assert new["initial"] == old["initial"] and len(new["cases"]) == len(old["cases"])
         for a, b in zip(new["cases"], old["cases"]):
             x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
-            assert (a["solver"], a["dt"], a["dx"], a["dy"]) == (b["solver"], b["dt"], b["dx"], b["dy"]) and np.abs(x - y).max() < 1e-5
+            assert (a["solver"], a["dt"], a["dx"], a["dy"], a.get("angle")) == (b["solver"], b["dt"], b["dx"], b["dy"], b.get("angle"))
+            assert np.abs(x - y).max() < 1e-5

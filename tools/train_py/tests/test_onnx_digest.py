@@ -1,21 +1,18 @@
 """files.onnx_sha256 (issue 10, part 2): every export records field.onnx's SHA-256, the reader checks
-its form and the file references' grammar, the size caps hold for every file the exporter writes,
-and the migration of older folders (python -m nca_lab digest) is idempotent and blesses no stale file."""
+its form and the file references' grammar, and the size caps hold for every file the exporter writes.
+The migration of older folders is tested in test_migrate.py."""
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
-import subprocess
-import sys
 
 import pytest
 import torch
 
 from nca_lab.fixtures import golden_model
 from nca_lab.manifest import update_manifest
-from nca_lab.model_format import FILE_LIMITS, ModelFormatError, check_file_ref, export_model_folder, load_model_document, model_document, record_onnx_digest
+from nca_lab.model_format import FILE_LIMITS, ModelFormatError, check_file_ref, export_model_folder, load_model_document, model_document
 from nca_lab.onnx_field import field_onnx_bytes
 
 from conftest import REPO
@@ -87,44 +84,6 @@ def test_plain_file_references_pass(ref):
 def test_the_reader_checks_the_digests_form(files, match):
     with pytest.raises(ModelFormatError, match=match):
         load_model_document(model_document(golden_model(), "x", {"source": "test"}, files))
-
-
-def test_migration_adds_the_digest_once_and_keeps_the_rest(tmp_path):
-    path = _export(tmp_path)
-    exported = json.loads(path.read_text())
-    old = copy.deepcopy(exported)
-    del old["files"]["onnx_sha256"]  # a folder of an older nca-export
-    path.write_text(json.dumps(old, indent=1))
-    assert record_onnx_digest(path.parent) == "added"
-    assert json.loads(path.read_text()) == exported
-    before = path.stat().st_mtime_ns
-    assert record_onnx_digest(path.parent) == "current"
-    assert path.stat().st_mtime_ns == before  # nothing written
-    assert sorted(p.name for p in path.parent.iterdir()) == ["field.onnx", "model.json", "target.png"]
-
-
-def test_migration_refuses_a_field_onnx_that_is_not_the_weights_graph(tmp_path):
-    path = _export(tmp_path)
-    doc = json.loads(path.read_text())
-    del doc["files"]["onnx_sha256"]
-    path.write_text(json.dumps(doc, indent=1))
-    onnx = bytearray((path.parent / "field.onnx").read_bytes())
-    onnx[-100] ^= 1
-    (path.parent / "field.onnx").write_bytes(bytes(onnx))
-    text = path.read_text()
-    with pytest.raises(ModelFormatError, match="is not the field graph"):
-        record_onnx_digest(path.parent)
-    assert path.read_text() == text
-
-
-def test_migration_command_reports_each_folder_and_fails_on_a_refused_one(tmp_path):
-    good, bad = _export(tmp_path, "good").parent, tmp_path / "bad"
-    bad.mkdir()
-    (bad / "model.json").write_text("{")
-    env = {"PYTHONPATH": str(REPO / "tools" / "train_py")}
-    r = subprocess.run([sys.executable, "-m", "nca_lab", "digest", str(good), str(bad)], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 1
-    assert f"{good}: current" in r.stdout and f"{bad}: refused" in r.stderr
 
 
 def test_every_model_folder_in_the_repository_carries_its_current_digest():
