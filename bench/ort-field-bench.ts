@@ -16,10 +16,12 @@ export async function ortEvalsPerSecond(ort: typeof Ort, provider: 'webgpu' | 'w
   const one = (): Ort.Tensor => new ort.Tensor('float32', new Float32Array([1]), [1, 1, 1, 1]);
   const invDx = one();
   const invDy = one();
+  // angle 0: the plain model, as our engines run it by default.
+  const angle = new ort.Tensor('float32', new Float32Array([0]), [1, 1, 1, 1]);
   let state: Ort.Tensor = new ort.Tensor('float32', seededState(0, model.channels, size, size, model.noiseLevel), [1, model.channels, size, size]);
   const evaluate = async (n: number): Promise<void> => {
     for (let i = 0; i < n; i++) {
-      const out = await session.run({ state, inv_dx: invDx, inv_dy: invDy });
+      const out = await session.run({ state, inv_dx: invDx, inv_dy: invDy, angle });
       const ds = out['ds'];
       if (!ds) throw new Error('no output ds');
       if (i > 0 || state.location === 'gpu-buffer') state.dispose();

@@ -6,7 +6,7 @@ import { EngineConfigError, EngineDestroyedError, ModelRangeError } from './erro
 import { Emitter } from './events.js';
 import type { NcaModel } from './model.js';
 import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from './pairs.js';
-import { checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
+import { checkFinite, checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
 import { planPair, planStep, type StepPlan } from './solver.js';
 import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from './tableaux.js';
 
@@ -40,6 +40,8 @@ export interface EngineBackend extends AdaptiveBackend {
   setDt(dt: Float32Array): void;
   /** Grid spacings (validated: positive scalars or H x W maps of positive values). */
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
+  /** The perception angle in radians (validated: a finite scalar or an H x W map of finite values). */
+  setAngle(angle: ScalarOrMap): void;
   /**
    * Advances n steps with the installed plan; then, when `check` is set, looks for
    * divergence (|s| > the bound, or a non-finite value) and returns its reason, else null.
@@ -87,6 +89,7 @@ export abstract class EngineCore implements NcaEngine {
   private stepCount = 0;
   private isDestroyed = false;
   private dtValue: ScalarOrMap = 1;
+  private angleValue: ScalarOrMap = 0;
   private divergedLatch = false;
   private queue: Promise<unknown> = Promise.resolve();
   /** A setting that failed to apply in the queue; the next queued call reports it. */
@@ -105,8 +108,8 @@ export abstract class EngineCore implements NcaEngine {
   }
 
   /**
-   * Called once by the subclass constructor: installs the options' solver, dt and spacing
-   * and seeds the state. On failure the caller frees the backend.
+   * Called once by the subclass constructor: installs the options' solver, dt, spacing and
+   * perception angle and seeds the state. On failure the caller frees the backend.
    */
   protected attach(impl: EngineBackend, options: EngineOptions): void {
     this.impl = impl;
@@ -119,6 +122,9 @@ export abstract class EngineCore implements NcaEngine {
     this.dtValue = snapshot(dt);
     const [dx, dy] = this.spacing(options.dx ?? 1, options.dy ?? 1);
     impl.setSpacing(dx, dy);
+    const angle = this.checkAngle(options.angle ?? 0);
+    impl.setAngle(angle);
+    this.angleValue = angle;
     impl.seed(this.seedValue);
   }
 
@@ -133,6 +139,9 @@ export abstract class EngineCore implements NcaEngine {
   }
   get dt(): ScalarOrMap {
     return snapshot(this.dtValue);
+  }
+  get angle(): ScalarOrMap {
+    return snapshot(this.angleValue);
   }
   get steps(): number {
     return this.stepCount;
@@ -230,6 +239,14 @@ export abstract class EngineCore implements NcaEngine {
     this.enqueueSetting(() => this.impl.setSpacing(x, y));
   }
 
+  /** Validated now; takes effect after the work queued before it (a step in flight keeps its angle). */
+  setAngle(angle: ScalarOrMap): void {
+    this.alive('setAngle');
+    const a = this.checkAngle(angle);
+    this.angleValue = a;
+    this.enqueueSetting(() => this.impl.setAngle(a));
+  }
+
   /** Draws the latest state: a 'webgpu' canvas for the WebGPU engine, a '2d' one for the CPU engine. */
   render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView = { kind: 'rgb' }): void {
     this.usable('render');
@@ -276,6 +293,11 @@ export abstract class EngineCore implements NcaEngine {
       return v;
     };
     return [check(dx, 'dx'), check(dy, 'dy')];
+  }
+
+  /** A finite scalar, or a copy of an H x W map of finite values (a map the caller changes later does not leak in). */
+  private checkAngle(angle: ScalarOrMap): ScalarOrMap {
+    return checkFinite(angle, 'angle', this.width, this.height);
   }
 
   /** Emits 'diverged' once per reset. */

@@ -22,6 +22,13 @@ export interface EngineOptions {
   readonly dx?: ScalarOrMap;
   /** Grid spacing in y, a scalar or an H x W map; default 1. */
   readonly dy?: ScalarOrMap;
+  /**
+   * Perception angle in radians, a scalar or an H x W map (any finite value); default 0, the
+   * plain model bit for bit. Each cell reads its gradient in a frame turned by it (docs/method.md,
+   * "Rotation and alignment of the perception"); `perceptionAngles` builds one from a rotation
+   * in degrees and an alignment.
+   */
+  readonly angle?: ScalarOrMap;
   /** A state value with |s| above this counts as diverged; default 10, the Python study's bound. */
   readonly divergenceBound?: number;
   /**
@@ -70,6 +77,8 @@ export interface NcaEngine {
   readonly solver: EngineSolver;
   /** The fixed-step solvers' dt (an adaptive solver chooses its own: `adaptive`). */
   readonly dt: ScalarOrMap;
+  /** The perception angle in radians (a copy of the last one set). */
+  readonly angle: ScalarOrMap;
   /** Steps since the last reset (for an adaptive solver, accepted steps). */
   readonly steps: number;
   /** The adaptive solvers' tolerances and step-size bounds. */
@@ -105,6 +114,8 @@ export interface NcaEngine {
   setDt(dt: ScalarOrMap): void;
   /** Validated at once; takes effect after the work queued before it. */
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
+  /** The perception angle in radians (finite; a map has H x W values). Validated at once; takes effect after the work queued before it. */
+  setAngle(angle: ScalarOrMap): void;
   /**
    * Draws the latest state (RGB = s[0:3] + 0.5, or one channel as grey), scaled to the canvas.
    * The WebGPU engine draws through a 'webgpu' context, the CPU engine through a '2d' one.

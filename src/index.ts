@@ -1,5 +1,6 @@
 // Public entry point of the runtime.
 
+export { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from './alignment.js';
 export {
   BACKEND_PREFERENCES,
   type BackendChoice,

@@ -42,6 +42,25 @@ export function expandPositive(v: ScalarOrMap, option: string, width: number, he
   return out;
 }
 
+/**
+ * A finite scalar or an H x W map of finite values (any sign: the perception angle), as a copy
+ * the caller cannot change behind the engine's back.
+ */
+export function checkFinite(v: ScalarOrMap, option: string, width: number, height: number): ScalarOrMap {
+  if (typeof v === 'number') {
+    if (!Number.isFinite(v)) throw new EngineConfigError(option, `must be a finite number, got ${v}`);
+    return v;
+  }
+  const n = width * height;
+  if (!(v instanceof Float32Array)) throw new EngineConfigError(option, 'must be a number or a Float32Array of width * height values');
+  if (v.length !== n) throw new EngineConfigError(option, `map has ${v.length} values, expected width * height = ${n}`);
+  for (let i = 0; i < n; i++) {
+    const x = v[i] ?? Number.NaN;
+    if (!Number.isFinite(x)) throw new EngineConfigError(option, `map value ${i} must be finite, got ${x}`);
+  }
+  return v.slice();
+}
+
 function checkPositive(x: number, option: string): void {
   if (!(Number.isFinite(x) && x > 0)) throw new EngineConfigError(option, `must be finite and > 0, got ${x}`);
 }

@@ -26,6 +26,7 @@ export async function checkGoldenSet(engine: NcaEngine, set: Golden, folder: Gol
     engine.setSolver(c.solver);
     engine.setDt(c.dt);
     engine.setSpacing(c.dx, c.dy);
+    engine.setAngle(c.angle);
     await engine.step(c.steps);
     add(c.title, maxAbsDiff(await engine.readState(), c.state));
   }

@@ -61,6 +61,12 @@ export class LegacyCpuBackend implements EngineBackend {
     this.field.setInverseSpacing(inverse(dx, 'dx'), inverse(dy, 'dy'));
   }
 
+  // Not part of the engine before issue 11: added with the angle input of field.onnx
+  // (docs/method.md, "Rotation and alignment of the perception"), fed as today's engine feeds it.
+  setAngle(angle: ScalarOrMap): void {
+    this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
+  }
+
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {
     await runSteps(this.plan, n, this.stepBackend());
     return check ? findDivergence(this.state, this.grid.divergenceBound) : null;

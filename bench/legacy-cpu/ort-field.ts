@@ -36,6 +36,7 @@ export function loadOrt(): Promise<OrtModule> {
 export class LegacyOrtField {
   private invDx: Ort.Tensor;
   private invDy: Ort.Tensor;
+  private angle: Ort.Tensor;
 
   private constructor(
     private readonly ort: OrtModule,
@@ -44,6 +45,7 @@ export class LegacyOrtField {
   ) {
     this.invDx = new ort.Tensor('float32', new Float32Array([1]), [1, 1, 1, 1]);
     this.invDy = this.invDx;
+    this.angle = new ort.Tensor('float32', new Float32Array([0]), [1, 1, 1, 1]);
   }
 
   static async create(onnx: Uint8Array, channels: number, height: number, width: number): Promise<LegacyOrtField> {
@@ -60,10 +62,16 @@ export class LegacyOrtField {
     this.invDy = new this.ort.Tensor('float32', invDy, dims(invDy));
   }
 
+  /** The perception angle input that field.onnx gained after issue 11: length 1 or H x W, as src/cpu/ort-field.ts feeds it. */
+  setAngle(angle: Float32Array): void {
+    const [, , h, w] = this.shape;
+    this.angle = new this.ort.Tensor('float32', angle, angle.length === 1 ? [1, 1, 1, 1] : [1, 1, h, w]);
+  }
+
   /** out = f(input); both C x H x W. */
   async evaluate(input: Float32Array, out: Float32Array): Promise<void> {
     const state = new this.ort.Tensor('float32', input, [...this.shape]);
-    const result = await serialized(() => this.session.run({ state, inv_dx: this.invDx, inv_dy: this.invDy }));
+    const result = await serialized(() => this.session.run({ state, inv_dx: this.invDx, inv_dy: this.invDy, angle: this.angle }));
     const ds = result['ds'];
     if (ds === undefined) throw new ModelFormatError('files.onnx', 'field.onnx has no output named "ds"');
     out.set(ds.data as Float32Array);

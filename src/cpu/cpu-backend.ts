@@ -65,6 +65,12 @@ export class CpuBackend implements EngineBackend {
     this.k1Known = false;
   }
 
+  setAngle(angle: ScalarOrMap): void {
+    // A scalar stays a [1,1,1,1] tensor (the graph broadcasts it); a map is already a float32 copy.
+    this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
+    this.k1Known = false;
+  }
+
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {
     if (n > 0) this.k1Known = false;
     await runSteps(this.plan, n, this.stepBackend(this.dtMap));

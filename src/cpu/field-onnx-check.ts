@@ -11,6 +11,10 @@ import { FLOAT, type OnnxNode, type OnnxTensor, type OnnxValueInfo, parseOnnx } 
 
 const ATTR_INT = 2;
 const ATTR_INTS = 7;
+/** The inputs of the field graph before the perception angle (docs/method.md): such a file is stale, not foreign. */
+const PRE_ANGLE_INPUTS = ['state', 'inv_dx', 'inv_dy'];
+const PRE_ANGLE_MESSAGE =
+  'field.onnx predates the perception angle: its inputs are state, inv_dx, inv_dy, and the field graph now also takes angle; rebuild it with scripts/migrate-models.sh';
 
 /** Throws OnnxGraphError unless `onnx` is the field graph of `model`. */
 export function checkFieldOnnx(onnx: Uint8Array, model: NcaModel): void {
@@ -19,6 +23,9 @@ export function checkFieldOnnx(onnx: Uint8Array, model: NcaModel): void {
   const opsets = graph.opsets.map((o) => `${o.domain === 'ai.onnx' ? '' : o.domain}:${o.version}`);
   if (opsets.length !== 1 || opsets[0] !== `:${OPSET}`) throw new OnnxGraphError(`opset imports ${JSON.stringify(opsets)}, expected only the default domain at ${OPSET}`);
   const want = expectedFieldGraph(model);
+  // Said apart from a generic mismatch: the fix is a re-export of the same weights, which the migration does.
+  const inputNames = graph.inputs.map((v) => v.name);
+  if (sameList(inputNames, PRE_ANGLE_INPUTS)) throw new OnnxGraphError(PRE_ANGLE_MESSAGE);
   checkIo('input', graph.inputs, want.inputs);
   checkIo('output', graph.outputs, want.outputs);
   checkInitializers(graph.initializers, want);

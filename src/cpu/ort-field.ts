@@ -103,6 +103,7 @@ export async function loadOrt(requested?: number): Promise<LoadedOrt> {
 export class OrtField {
   private invDx: Ort.Tensor;
   private invDy: Ort.Tensor;
+  private angle: Ort.Tensor;
   /** One input tensor per buffer, made on its first evaluation and reused (it wraps the buffer, no copy). */
   private readonly inputs = new WeakMap<Float32Array, Ort.Tensor>();
 
@@ -115,6 +116,7 @@ export class OrtField {
   ) {
     this.invDx = new ort.Tensor('float32', new Float32Array([1]), [1, 1, 1, 1]);
     this.invDy = this.invDx;
+    this.angle = new ort.Tensor('float32', new Float32Array([0]), [1, 1, 1, 1]);
   }
 
   /** A field over C x H x W states; `threads` asks for a wasm thread count (see planThreads). */
@@ -132,6 +134,12 @@ export class OrtField {
     this.invDy = new this.ort.Tensor('float32', invDy, dims(invDy));
   }
 
+  /** The perception angle in radians: length 1 (a scalar) or H x W (a per-pixel map); the graph broadcasts it against the spacings. */
+  setAngle(angle: Float32Array): void {
+    const [, , h, w] = this.shape;
+    this.angle = new this.ort.Tensor('float32', angle, angle.length === 1 ? [1, 1, 1, 1] : [1, 1, h, w]);
+  }
+
   /**
    * f(input), both C x H x W. Without `out` it resolves to the array onnxruntime-web
    * returned (a fresh one per call, which the caller may keep: no copy); with `out` the
@@ -145,7 +153,7 @@ export class OrtField {
       state = new this.ort.Tensor('float32', input, [...this.shape]);
       this.inputs.set(input, state);
     }
-    const feeds = { state, inv_dx: this.invDx, inv_dy: this.invDy };
+    const feeds = { state, inv_dx: this.invDx, inv_dy: this.invDy, angle: this.angle };
     const result = await serialized(() => this.session.run(feeds));
     const ds = result['ds'];
     if (ds === undefined) throw new ModelFormatError('files.onnx', 'field.onnx has no output named "ds"');

@@ -177,6 +177,11 @@ export class GpuBackend implements EngineBackend {
     this.forgetK1();
   }
 
+  setAngle(angle: ScalarOrMap): void {
+    this.field.setAngle(angle);
+    this.forgetK1();
+  }
+
   /** Encodes all n steps and the divergence check into one submission; the check always runs (it is cheap). */
   async run(n: number, _check: boolean): Promise<DivergedEvent['reason'] | null> {
     if (n > 0) {
@@ -406,7 +411,7 @@ export class GpuBackend implements EngineBackend {
     return this.k;
   }
 
-  /** k[0] no longer holds f(state) (the state, the spacing or the plan changed). */
+  /** k[0] no longer holds f(state) (the state, the spacing, the angle or the plan changed). */
   private forgetK1(): void {
     this.k1Known = false;
     this.fsalPending = false;

@@ -43,7 +43,7 @@ export const KERNELS = {
       w1: { binding: 2, type: 'read-only-storage' },
       b1: { binding: 3, type: 'read-only-storage' },
       w2t: { binding: 4, type: 'read-only-storage' },
-      spacing: { binding: 5, type: 'read-only-storage' },
+      frame: { binding: 5, type: 'read-only-storage' },
       k_out: { binding: 6, type: 'storage' },
     },
     params: { name: 'FieldParams', size: 16, members: { width: u32(0), height: u32(4), _pad0: u32(8), _pad1: u32(12) } },

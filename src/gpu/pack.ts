@@ -1,4 +1,5 @@
 import type { NcaModel } from '../model.js';
+import type { ScalarOrMap } from '../params.js';
 import { channelQuads } from './shader-source.js';
 
 // Conversions between the model's row-major tensors / C x H x W states and the
@@ -50,12 +51,24 @@ export function unpackState(packed: Float32Array, channels: number, plane: numbe
   return out;
 }
 
-/** Interleaves two H x W maps into vec2 per cell. */
-export function interleave2(a: Float32Array, b: Float32Array): Float32Array {
-  const out = new Float32Array(a.length * 2);
-  for (let i = 0; i < a.length; i++) {
-    out[2 * i] = a[i] ?? 0;
-    out[2 * i + 1] = b[i] ?? 0;
+/** One value of a scalar or H x W map at cell i. */
+const at = (v: ScalarOrMap, i: number): number => (typeof v === 'number' ? v : (v[i] ?? Number.NaN));
+
+/**
+ * The field kernel's per-cell perception frame, a vec4 per cell: (1 / dx, 1 / dy, cos θ, sin θ),
+ * computed in float64 and stored as float32. θ is read as the float32 the CPU engine's angle
+ * tensor holds (a scalar is rounded to float32 first), so both engines turn by the same angle.
+ * θ = 0 gives (.., .., 1, 0) exactly, which the kernel turns into the unrotated gradient bit for bit.
+ * Inputs are validated (positive spacings, finite angles).
+ */
+export function packFrame(cells: number, dx: ScalarOrMap, dy: ScalarOrMap, angle: ScalarOrMap): Float32Array {
+  const out = new Float32Array(cells * 4);
+  for (let i = 0; i < cells; i++) {
+    const theta = Math.fround(at(angle, i));
+    out[4 * i] = 1 / at(dx, i);
+    out[4 * i + 1] = 1 / at(dy, i);
+    out[4 * i + 2] = Math.cos(theta);
+    out[4 * i + 3] = Math.sin(theta);
   }
   return out;
 }

@@ -29,6 +29,7 @@ describe.each(GOLDEN_FOLDERS)('CPU engine vs PyTorch golden fixtures (%s)', (fol
     engine.setSolver(c.solver);
     engine.setDt(c.dt);
     engine.setSpacing(c.dx, c.dy);
+    engine.setAngle(c.angle);
     await engine.step(c.steps);
     const state = await engine.readState();
     const err = maxAbsDiff(state, c.state);

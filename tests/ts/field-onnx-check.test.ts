@@ -1,12 +1,13 @@
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
+import type * as Ort from 'onnxruntime-web/wasm';
 import { afterAll, describe, expect, it } from 'vitest';
 import { checkFieldOnnx } from '../../src/cpu/field-onnx-check.js';
-import { OrtField } from '../../src/cpu/ort-field.js';
+import { loadOrt, OrtField } from '../../src/cpu/ort-field.js';
 import { BYTES, FIXED32, readFields, text, type WireField } from '../../src/cpu/protobuf.js';
 import { OnnxGraphError } from '../../src/errors.js';
 import { seededState } from '../../src/noise.js';
-import { FIXTURES, loadGolden, sameBits } from './helpers/fixtures.js';
+import { FIXTURES, loadGolden, maxAbsDiff, sameBits } from './helpers/fixtures.js';
 import { append, concat, encodeField, field, rewrite } from './helpers/protobuf-writer.js';
 
 // field.onnx against model.json (src/cpu/field-onnx-check.ts), on variants of the exported
@@ -16,6 +17,8 @@ import { append, concat, encodeField, field, rewrite } from './helpers/protobuf-
 
 const golden = loadGolden();
 const ONNX = new Uint8Array(readFileSync(join(FIXTURES, 'golden', 'field.onnx')));
+// The golden field.onnx as exported before the angle input (tests/ts/fixtures/README.md).
+const PRE_ANGLE = new Uint8Array(readFileSync(join(import.meta.dirname, 'fixtures', 'pre-angle-field.onnx')));
 const { model } = golden;
 
 // onnx.proto field numbers.
@@ -87,7 +90,7 @@ const REFUSED: readonly [string, () => Uint8Array, RegExp][] = [
   [
     'an extra node',
     () => append(ONNX, [M.graph], [field(G.node, concat([field(N.input, 'ds'), field(N.output, 'ds_copy'), field(N.opType, 'Identity')]))]),
-    /graph has 25 nodes, the field graph 24/,
+    /graph has 40 nodes, the field graph 39/,
   ],
   [
     'a node reading another input',
@@ -95,6 +98,32 @@ const REFUSED: readonly [string, () => Uint8Array, RegExp][] = [
     /\["perception"\] -> \["hidden"\]/,
   ],
   ['the scale concat on axis 3', () => editNodes('Concat', (n) => replaceAttr(n, intAttr('axis', 3)), 2), /attribute axis must be the int 2/],
+  ['the graph from before the angle input', () => PRE_ANGLE, /predates the perception angle: its inputs are state, inv_dx, inv_dy.*scripts\/migrate-models\.sh/],
+  [
+    'an angle input with two channels',
+    () => rewrite(ONNX, [M.graph, G.input], (f, i) => [field(G.input, i === 3 ? rewrite(f.bytes, [2, 1, 2, 1], (d, j) => [j === 1 ? dim(2) : encodeField(d)]) : f.bytes)]),
+    /input angle has shape \["free",2,"free","free"\]/,
+  ],
+  ['the Sobel swap on axis 3', () => editNodes('Gather', (n) => replaceAttr(n, intAttr('axis', 3))), /node 30 \("Gather"\): attribute axis must be the int 2/],
+  [
+    'the Sobel swap left out (swap_index the identity)',
+    () =>
+      editInit('swap_index', (t) =>
+        reencode(t, (raw) => [
+          field(
+            T.rawData,
+            raw.map((b, i) => (i === 8 ? 1 : i === 16 ? 2 : b)),
+          ),
+        ]),
+      ),
+    /initializer swap_index: element 1 differs/,
+  ],
+  ['Sin replaced by Cos', () => editNodes('Sin', (n) => concat(fieldsOf(n).map((f) => (f.no === N.opType ? field(N.opType, 'Cos') : encodeField(f))))), /expected Sin/],
+  [
+    'the minus sign left out (Neg as Identity)',
+    () => editNodes('Neg', (n) => concat(fieldsOf(n).map((f) => (f.no === N.opType ? field(N.opType, 'Identity') : encodeField(f))))),
+    /expected Neg/,
+  ],
   [
     'a depthwise conv of group 1',
     () =>
@@ -241,5 +270,37 @@ describe('field.onnx is checked against model.json', () => {
       return r;
     };
     expect(sameBits(await out(variant), await out(ONNX))).toBe(true);
+  });
+});
+
+describe('the angle input at 0 is the graph from before it, bit for bit', () => {
+  it.each([
+    ['scalar spacings', false],
+    ['a dx map with a scalar dy', true],
+  ] as const)('f(s) through onnxruntime with %s', async (_title, map) => {
+    const { ort } = await loadOrt();
+    const [h, w] = [golden.height, golden.width];
+    const tensor = (data: Float32Array, dims: number[]): Ort.Tensor => new ort.Tensor('float32', data, dims);
+    const one = (v: number): Ort.Tensor => tensor(Float32Array.of(v), [1, 1, 1, 1]);
+    const invDx = map
+      ? tensor(
+          Float32Array.from({ length: h * w }, (_, i) => 1 / (0.7 + (i % 5) * 0.2)),
+          [1, 1, h, w],
+        )
+      : one(1 / 1.5);
+    const feeds = { state: tensor(golden.initial, [1, model.channels, h, w]), inv_dx: invDx, inv_dy: one(1 / 0.8) };
+    const run = async (bytes: Uint8Array, extra: Record<string, Ort.Tensor>): Promise<Float32Array> => {
+      const session = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+      try {
+        return (await session.run({ ...feeds, ...extra }))['ds']?.data as Float32Array;
+      } finally {
+        await session.release();
+      }
+    };
+    const before = await run(PRE_ANGLE, {});
+    expect(sameBits(await run(ONNX, { angle: one(0) }), before)).toBe(true);
+    expect(sameBits(await run(ONNX, { angle: tensor(new Float32Array(h * w), [1, 1, h, w]) }), before)).toBe(true);
+    // ...and an angle does change the field.
+    expect(maxAbsDiff(await run(ONNX, { angle: one(0.5) }), before)).toBeGreaterThan(1e-2);
   });
 });

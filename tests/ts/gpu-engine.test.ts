@@ -51,6 +51,7 @@ describeGpu('WebGPU engine (Dawn)', gpuHandle, () => {
         e.setSolver(c.solver);
         e.setDt(c.dt);
         e.setSpacing(c.dx, c.dy);
+        e.setAngle(c.angle);
         await e.step(c.steps);
         return e.readState();
       });

@@ -89,6 +89,17 @@ describe('loadModel', () => {
     expect(String(e)).toMatch(/initializer w1: element 0 differs from weights\.w1/);
   });
 
+  it('a field.onnx from before the angle input, digest and all, is an OnnxGraphError that names the migration', async () => {
+    const old = new Uint8Array(readFileSync(join(import.meta.dirname, 'fixtures', 'pre-angle-field.onnx')));
+    const d = doc();
+    d.files['onnx_sha256'] = sha256Hex(old);
+    const e = await failure(serveModel('pre-angle', d, old));
+    expect(e).toBeInstanceOf(OnnxGraphError);
+    expect((e as OnnxGraphError).message).toBe(
+      'files.onnx: field.onnx predates the perception angle: its inputs are state, inv_dx, inv_dy, and the field graph now also takes angle; rebuild it with scripts/migrate-models.sh',
+    );
+  });
+
   it('the noise-nca split with the separable field.onnx is an OnnxGraphError on the stencils', async () => {
     const d = doc();
     d['laplacian_split'] = 'noise-nca';

@@ -1,18 +1,25 @@
 import type { NcaModel } from '../../model.js';
-import { expandPositive, type ScalarOrMap } from '../../params.js';
+import type { ScalarOrMap } from '../../params.js';
 import { encodeParams, entries } from '../layout.js';
-import { interleave2, packW1, packW2t } from '../pack.js';
+import { packFrame, packW1, packW2t } from '../pack.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext, uniformBuffer } from './context.js';
 
-/** The field kernel (shaders/field.wgsl.tmpl): k[stage] = f(input), perception and MLP fused. Owns the weights and the spacing map. */
+/**
+ * The field kernel (shaders/field.wgsl.tmpl): k[stage] = f(input), perception and MLP fused.
+ * Owns the weights and the per-cell perception frame (inverse spacings, cos and sin of the angle).
+ */
 export class FieldKernel {
   private readonly params: GPUBuffer;
   private readonly w1: GPUBuffer;
   private readonly b1: GPUBuffer;
   private readonly w2t: GPUBuffer;
-  private readonly spacing: GPUBuffer;
+  private readonly frame: GPUBuffer;
   private readonly groups = new BindGroupCache();
   private k: KBuffer | undefined;
+  // The frame's inputs, kept so that a change of the spacing or of the angle rewrites the whole frame.
+  private dx: ScalarOrMap = 1;
+  private dy: ScalarOrMap = 1;
+  private angle: ScalarOrMap = 0;
 
   constructor(
     private readonly ctx: KernelContext,
@@ -23,15 +30,22 @@ export class FieldKernel {
     this.w1 = ctx.res.data('nca w1', packW1(model), S);
     this.b1 = ctx.res.data('nca b1', model.b1, S);
     this.w2t = ctx.res.data('nca w2t', packW2t(model), S);
-    this.spacing = ctx.res.buffer('nca inverse spacing', ctx.width * ctx.height * 8, S | GPUBufferUsage.COPY_DST);
+    this.frame = ctx.res.buffer('nca perception frame', ctx.width * ctx.height * 16, S | GPUBufferUsage.COPY_DST);
     ctx.device.queue.writeBuffer(this.params, 0, encodeParams('field', { width: ctx.width, height: ctx.height }));
+    // The frame is written by setSpacing and setAngle, which EngineCore calls before any work.
   }
 
-  /** Per-cell inverse spacings (1 / dx, 1 / dy); inputs are validated positive. */
+  /** Grid spacings (validated positive scalars or H x W maps; a map is not changed later). */
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
-    const { width, height } = this.ctx;
-    const inv = (v: ScalarOrMap, name: string): Float32Array => expandPositive(v, name, width, height, (x) => 1 / x);
-    this.ctx.device.queue.writeBuffer(this.spacing, 0, interleave2(inv(dx, 'dx'), inv(dy, 'dy')));
+    this.dx = dx;
+    this.dy = dy;
+    this.writeFrame();
+  }
+
+  /** The perception angle in radians (validated finite scalar or H x W map; a map is not changed later). */
+  setAngle(angle: ScalarOrMap): void {
+    this.angle = angle;
+    this.writeFrame();
   }
 
   /** The k buffer to write (a new one drops the bind groups of the old). */
@@ -53,11 +67,15 @@ export class FieldKernel {
           w1: { buffer: this.w1 },
           b1: { buffer: this.b1 },
           w2t: { buffer: this.w2t },
-          spacing: { buffer: this.spacing },
+          frame: { buffer: this.frame },
           k_out: { buffer: k.buffer, offset: stage * k.stride, size: k.bytes },
         }),
       }),
     );
     dispatchCells(this.ctx, pass, this.ctx.pipelines.compute('field'), group);
+  }
+
+  private writeFrame(): void {
+    this.ctx.device.queue.writeBuffer(this.frame, 0, packFrame(this.ctx.width * this.ctx.height, this.dx, this.dy, this.angle));
   }
 }

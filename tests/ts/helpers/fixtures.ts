@@ -20,6 +20,8 @@ export interface GoldenCase {
   readonly steps: number;
   readonly dx: ScalarOrMap;
   readonly dy: ScalarOrMap;
+  /** The perception angle in radians; 0 when the case has none. */
+  readonly angle: ScalarOrMap;
   readonly state: Float32Array;
   /** Human-readable case name for test titles. */
   readonly title: string;
@@ -44,6 +46,7 @@ interface RawCase {
   steps: number;
   dx: number | { map: string };
   dy: number | { map: string };
+  angle?: number | { map: string };
   state: string;
 }
 
@@ -77,6 +80,8 @@ export function loadGolden(folder: GoldenFolder = 'golden', fixtures: string = F
   const n = model.channels * plane;
   const spacing = (v: RawCase['dx'], name: string): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, name));
   const spacingLabel = (v: RawCase['dx']): string => (typeof v === 'number' ? String(v) : 'map');
+  // Cases without an angle keep their titles (tests match the two golden sets' cases by title).
+  const angleLabel = (v: RawCase['angle']): string => (v === undefined ? '' : ` angle=${spacingLabel(v)}`);
   const golden: Golden = {
     model,
     onnx,
@@ -92,8 +97,9 @@ export function loadGolden(folder: GoldenFolder = 'golden', fixtures: string = F
       steps: c.steps,
       dx: spacing(c.dx, `cases[${i}].dx`),
       dy: spacing(c.dy, `cases[${i}].dy`),
+      angle: c.angle === undefined ? 0 : spacing(c.angle, `cases[${i}].angle`),
       state: decodeFloat32(c.state, n, `cases[${i}].state`),
-      title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${spacingLabel(c.dx)} dy=${spacingLabel(c.dy)}`,
+      title: `${c.solver} dt=${c.dt} steps=${c.steps} dx=${spacingLabel(c.dx)} dy=${spacingLabel(c.dy)}${angleLabel(c.angle)}`,
     })),
   };
   cached.set(dir, golden);

@@ -13,7 +13,8 @@ export const SOBEL_X = [-1, 0, 1, -2, 0, 2, -1, 0, 1];
 export const SOBEL_Y = [-1, -2, -1, 0, 0, 0, 1, 2, 1];
 export const transpose3 = (k: readonly number[]): number[] => [0, 3, 6, 1, 4, 7, 2, 5, 8].map((i) => k[i] ?? 0);
 
-export function referenceField(m: NcaModel, s: Float32Array, H: number, W: number, invDx: Float32Array, invDy: Float32Array): Float32Array {
+/** f(s); `angle` is the per-cell perception angle in radians (absent: 0, the plain gradient). */
+export function referenceField(m: NcaModel, s: Float32Array, H: number, W: number, invDx: Float32Array, invDy: Float32Array, angle?: Float32Array): Float32Array {
   const C = m.channels;
   const plane = H * W;
   const out = new Float32Array(C * plane);
@@ -40,9 +41,12 @@ export function referenceField(m: NcaModel, s: Float32Array, H: number, W: numbe
         }
         const ix = invDx[p] ?? 1;
         const iy = invDy[p] ?? 1;
+        // docs/method.md: the gradient (sobel_x / dx, sobel_y / dy) read in the frame turned by theta.
+        const theta = angle?.[p] ?? 0;
+        const [cos, sin] = [Math.cos(theta), Math.sin(theta)];
         perc[4 * c] = s[c * plane + p] ?? 0;
-        perc[4 * c + 1] = sx * ix;
-        perc[4 * c + 2] = sy * iy;
+        perc[4 * c + 1] = cos * sx * ix - sin * sy * iy;
+        perc[4 * c + 2] = sin * sx * ix + cos * sy * iy;
         perc[4 * c + 3] = lx * ix * ix + ly * iy * iy;
       }
       for (let j = 0; j < m.hidden; j++) {
@@ -67,6 +71,7 @@ export function referenceRun(
   invDx: Float32Array,
   invDy: Float32Array,
   steps: number,
+  angle?: Float32Array,
 ): Float32Array {
   const plan = planStep(TABLEAUX[solver]);
   const plane = H * W;
@@ -76,7 +81,7 @@ export function referenceRun(
   const k: Float32Array[] = [];
   void runSteps(plan, steps, {
     field: (op) => {
-      k[op.stage] = referenceField(m, op.input === 'state' ? state : stage, H, W, invDx, invDy);
+      k[op.stage] = referenceField(m, op.input === 'state' ? state : stage, H, W, invDx, invDy, angle);
     },
     combine: (op) => combineInto(op.target === 'stage' ? stage : next, state, dt, op.terms, k, plane),
     endStep: () => {
