@@ -1,3 +1,4 @@
+import { perceptionAngles } from '../../src/alignment.js';
 import type { BackendChoice } from '../../src/backend.js';
 import type { RenderView } from '../../src/engine.js';
 import { defaultSolver } from '../../src/engine-core.js';
@@ -5,6 +6,7 @@ import { DeviceLostError } from '../../src/errors.js';
 import type { AnyEngine } from '../../src/factory.js';
 import type { LoadedModel } from '../../src/load.js';
 import { type EngineSolver, isPairName } from '../../src/pairs.js';
+import type { ScalarOrMap } from '../../src/params.js';
 import { LossBudget } from '../../src/recovery-policy.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
@@ -139,6 +141,21 @@ export function solverOf(app: DemoApp, i: number): EngineSolver {
 
 export function dtOf(app: DemoApp, i: number): number {
   return i === 0 ? app.state.dt : app.state.dt2;
+}
+
+/**
+ * The perception angle of a width x height panel for the page's rotation and alignment
+ * (src/alignment.ts): one number for 'cartesian', else a map, since polar and bipolar fields
+ * depend on the grid. Both panels take it; a panel's engine is built and set with it.
+ */
+export function angleOf(app: DemoApp, width: number, height: number): ScalarOrMap {
+  return perceptionAngles(app.state.alignment, app.state.rotation, width, height);
+}
+
+/** "polar-rot45" for file names: the perception when it is not the plain one, else nothing. */
+export function perceptionTag(app: DemoApp): string[] {
+  const { alignment, rotation } = app.state;
+  return [...(alignment === 'cartesian' ? [] : [alignment]), ...(rotation === 0 ? [] : [`rot${rotation}`])];
 }
 
 export function view(app: DemoApp): RenderView {

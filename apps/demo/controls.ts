@@ -1,8 +1,9 @@
+import { ALIGNMENTS, type Alignment, isAlignment } from '../../src/alignment.js';
 import { ENGINE_SOLVERS, type EngineSolver } from '../../src/pairs.js';
-import { type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
+import { angleOf, type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
 import { rebuild, resetAll, stepAll } from './panels.js';
 import { saveSnapshot } from './snapshot.js';
-import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, RTOL_RANGE, roundDt, roundRtol, SPACING_RANGE, ZOOMS } from './url-state.js';
+import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, ROTATION_RANGE, RTOL_RANGE, roundDt, roundRtol, SPACING_RANGE, ZOOMS } from './url-state.js';
 import { applyZoom, render, syncControls } from './view.js';
 
 // The control panel: every control writes the state, then the engines or the view follow.
@@ -27,6 +28,24 @@ export function setSolver(app: DemoApp, i: number, s: EngineSolver): void {
   else app.state.solver2 = s;
   app.panels[i]?.engine.setSolver(s);
   syncControls(app);
+}
+
+/** Every panel's engine takes the angle of the page's rotation and alignment, for its own grid; running panels turn at once. */
+function applyAngle(app: DemoApp): void {
+  for (const p of app.panels) p.engine.setAngle(angleOf(app, p.engine.width, p.engine.height));
+  syncControls(app);
+}
+
+/** The perception's rotation in degrees, within the slider's range; both panels. */
+export function setRotation(app: DemoApp, degrees: number): void {
+  if (Number.isFinite(degrees)) app.state.rotation = Math.min(ROTATION_RANGE[1], Math.max(ROTATION_RANGE[0], degrees));
+  applyAngle(app);
+}
+
+/** The perception's alignment field; both panels. */
+export function setAlignment(app: DemoApp, alignment: Alignment): void {
+  app.state.alignment = alignment;
+  applyAngle(app);
 }
 
 export function togglePlay(app: DemoApp): void {
@@ -74,6 +93,12 @@ export function wireControls(app: DemoApp): void {
     ui.zoom,
     ZOOMS.map((z) => [String(z), `${z}×`] as const),
   );
+  fill(
+    ui.alignment,
+    ALIGNMENTS.map((a) => [a, a] as const),
+  );
+  ui.rotation.min = String(ROTATION_RANGE[0]);
+  ui.rotation.max = String(ROTATION_RANGE[1]);
   ui.rtol.min = String(Math.log10(RTOL_RANGE[0]));
   ui.rtol.max = String(Math.log10(RTOL_RANGE[1]));
   ui.dt.min = ui.dt2.min = String(Math.log10(DT_MIN));
@@ -120,6 +145,10 @@ export function wireControls(app: DemoApp): void {
   };
   ui.dx.addEventListener('change', spacing);
   ui.dy.addEventListener('change', spacing);
+  ui.rotation.addEventListener('input', () => setRotation(app, Number(ui.rotation.value)));
+  ui.alignment.addEventListener('change', () => {
+    if (isAlignment(ui.alignment.value)) setAlignment(app, ui.alignment.value);
+  });
   ui.view.addEventListener('change', () => {
     state.view = Number(ui.view.value);
     syncControls(app);

@@ -12,6 +12,12 @@ export function demoHook(app: DemoApp) {
     state: (): Readonly<DemoState> => ({ ...app.state }),
     steps: (): number[] => app.panels.map((p) => panelSteps(p)),
     backend: (): string | undefined => app.choice?.backend,
+    /** Each panel's perception angle as its engine holds it (radians: a number, or the H x W map as an array). */
+    angles: (): (number | number[])[] =>
+      app.panels.map((p) => {
+        const a = p.engine.angle;
+        return typeof a === 'number' ? a : Array.from(a);
+      }),
     diverged: (): boolean[] => app.panels.map((p) => p.diverged !== undefined),
     idle: (): Promise<void> => app.chain,
     /** RGBA of the panels at one pixel per cell (rendered just before reading). */

@@ -9,8 +9,9 @@ import { rebuild } from './panels.js';
 import { createPicker } from './picker.js';
 import { wireRecorder } from './recorder.js';
 import { findUi } from './ui.js';
-import { parseState } from './url-state.js';
+import { parseStateReport } from './url-state.js';
 import { wireUserModels } from './user-models.js';
+import { showUrlNotice } from './view.js';
 
 // The demo page: one model growing on the chosen engine, every control, a side-by-side
 // comparison, and a small window.ncaDemo hook the e2e tests read. The state is one
@@ -43,6 +44,8 @@ async function start(app: DemoApp): Promise<void> {
   startLoop(app);
 }
 
-const app = createApp(findUi(), parseState(location.search));
+const url = parseStateReport(location.search);
+const app = createApp(findUi(), url.state);
+showUrlNotice(app.ui, url.ignored);
 installHook(app);
 void start(app);

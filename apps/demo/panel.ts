@@ -1,16 +1,26 @@
 import type { DeviceLostEvent, EngineOptions } from '../../src/engine.js';
 import type { AnyEngine } from '../../src/factory.js';
-import { type DemoApp, dtOf, type Panel, reportError, solverOf } from './app.js';
+import { angleOf, type DemoApp, dtOf, type Panel, reportError, solverOf } from './app.js';
 import { attachBrush } from './brush.js';
 import { showPanels } from './view.js';
 
 // One panel: the settings its engine is built with, and the canvas and listeners around
 // an engine. Built for a rebuild and again for a recovery after a device loss (panels.ts).
 
-/** What panel i's engine is built with, from the page's state. */
+/** What panel i's engine is built with, from the page's state (a recovery after a device loss builds with it too, so the angle survives). */
 export function engineOptions(app: DemoApp, i: number): EngineOptions {
   const { state } = app;
-  return { width: state.size, height: state.size, seed: state.seed, solver: solverOf(app, i), dt: dtOf(app, i), dx: state.dx, dy: state.dy, tolerance: { rtol: state.rtol } };
+  return {
+    width: state.size,
+    height: state.size,
+    seed: state.seed,
+    solver: solverOf(app, i),
+    dt: dtOf(app, i),
+    dx: state.dx,
+    dy: state.dy,
+    angle: angleOf(app, state.size, state.size),
+    tolerance: { rtol: state.rtol },
+  };
 }
 
 export interface PanelHandlers {

@@ -9,6 +9,7 @@ const $ = <T extends HTMLElement>(id: string): T => {
 export function findUi() {
   return {
     status: $<HTMLParagraphElement>('status'),
+    urlNotice: $<HTMLParagraphElement>('url-notice'),
     app: $<HTMLElement>('app'),
     modelList: $<HTMLDivElement>('model-list'),
     boxes: [$<HTMLDivElement>('box-a'), $<HTMLDivElement>('box-b')] as const,
@@ -45,6 +46,9 @@ export function findUi() {
     zoom: $<HTMLSelectElement>('zoom'),
     dx: $<HTMLInputElement>('dx'),
     dy: $<HTMLInputElement>('dy'),
+    rotation: $<HTMLInputElement>('rotation'),
+    rotationValue: $<HTMLOutputElement>('rotation-value'),
+    alignment: $<HTMLSelectElement>('alignment'),
     view: $<HTMLSelectElement>('view'),
     brush: $<HTMLInputElement>('brush'),
     brushRadius: $<HTMLInputElement>('brush-radius'),

@@ -1,9 +1,11 @@
-import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
+import { ALIGNMENTS, type Alignment, isAlignment } from '../../src/alignment.js';
+import { BACKEND_PREFERENCES, type BackendPreference, isBackendPreference } from '../../src/backend.js';
 import { DEFAULT_TOLERANCE } from '../../src/controller.js';
-import { type EngineSolver, isEngineSolver } from '../../src/pairs.js';
+import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver } from '../../src/pairs.js';
 
 // The demo's state as URL query parameters: every control has one, so a link reproduces
-// the view. Unknown or out-of-range values fall back to the defaults.
+// the view. Unknown or out-of-range values fall back to the defaults, and each one is
+// named (parseStateReport) so the page can say which part of a hand-edited link it ignored.
 
 export const GRID_SIZES = [32, 48, 64, 96, 128, 192, 256] as const;
 export const ZOOMS = [1, 2, 3, 4, 6, 8] as const;
@@ -12,6 +14,8 @@ export const DT_MAX = 1;
 export const SPACING_RANGE = [0.25, 4] as const;
 /** The adaptive solvers' relative tolerance, as the tolerance slider spans it (log scale). */
 export const RTOL_RANGE = [1e-6, 1e-1] as const;
+/** The perception's rotation in degrees, as the rotation slider spans it (docs/method.md section 1). */
+export const ROTATION_RANGE = [-180, 180] as const;
 
 export interface DemoState {
   manifest: string;
@@ -37,6 +41,10 @@ export interface DemoState {
   playing: boolean;
   /** Pause when the step count reaches this (0: never). */
   stop: number;
+  /** The perception's rotation in degrees, both panels (src/alignment.ts). */
+  rotation: number;
+  /** The perception's alignment field, both panels. */
+  alignment: Alignment;
 }
 
 export const DEFAULT_STATE: Readonly<DemoState> = {
@@ -59,6 +67,8 @@ export const DEFAULT_STATE: Readonly<DemoState> = {
   rtol: DEFAULT_TOLERANCE.rtol,
   playing: true,
   stop: 0,
+  rotation: 0,
+  alignment: 'cartesian',
 };
 
 /** rtol at two significant digits within RTOL_RANGE, so slider positions give readable values. */
@@ -75,42 +85,87 @@ export function roundDt(v: number): number {
   return Number(clampDt(v).toPrecision(3));
 }
 
-function num(p: URLSearchParams, key: string, ok: (v: number) => boolean): number | undefined {
-  const raw = p.get(key);
-  if (raw === null || raw.trim() === '') return undefined;
-  const v = Number(raw);
-  return Number.isFinite(v) && ok(v) ? v : undefined;
+/** A query parameter that was given but could not be used: it fell back to its default. */
+export interface IgnoredParam {
+  readonly key: string;
+  readonly value: string;
+  /** e.g. `alignment="spiral" must be one of cartesian, polar, bipolar`. */
+  readonly message: string;
 }
 
+export interface ParsedState {
+  readonly state: DemoState;
+  /** In the order of the parameters read; empty for a clean link. */
+  readonly ignored: readonly IgnoredParam[];
+}
+
+/** Reads the query parameters, recording each one given with a value it cannot use. */
+class Reader {
+  readonly ignored: IgnoredParam[] = [];
+  constructor(private readonly p: URLSearchParams) {}
+
+  /** The raw value; null when absent or blank (a blank value is treated as absent). */
+  raw(key: string): string | null {
+    const v = this.p.get(key);
+    return v === null || v.trim() === '' ? null : v;
+  }
+
+  ignore(key: string, value: string, expected: string): undefined {
+    this.ignored.push({ key, value, message: `${key}="${value}" must be ${expected}` });
+    return undefined;
+  }
+
+  num(key: string, ok: (v: number) => boolean, expected: string): number | undefined {
+    const raw = this.raw(key);
+    if (raw === null) return undefined;
+    const v = Number(raw);
+    return Number.isFinite(v) && ok(v) ? v : this.ignore(key, raw, expected);
+  }
+
+  oneOf<T extends string>(key: string, is: (v: unknown) => v is T, allowed: readonly string[]): T | undefined {
+    const raw = this.raw(key);
+    if (raw === null) return undefined;
+    return is(raw) ? raw : this.ignore(key, raw, `one of ${allowed.join(', ')}`);
+  }
+}
+
+const range = (lo: number, hi: number): string => `a number in [${lo}, ${hi}]`;
+const intRange = (lo: number, hi: number): string => `an integer in [${lo}, ${hi}]`;
+
 export function parseState(search: string): DemoState {
+  return parseStateReport(search).state;
+}
+
+/** The state of a query string, and every parameter in it that fell back to its default. */
+export function parseStateReport(search: string): ParsedState {
   const p = new URLSearchParams(search);
+  const r = new Reader(p);
   const s: DemoState = { ...DEFAULT_STATE };
   s.manifest = p.get('manifest') ?? s.manifest;
   s.model = p.get('model') ?? '';
-  const backend = p.get('backend');
-  if (isBackendPreference(backend)) s.backend = backend;
-  const solver = p.get('solver');
-  if (isEngineSolver(solver)) s.solver = solver;
-  const solver2 = p.get('solver2');
-  if (isEngineSolver(solver2)) s.solver2 = solver2;
+  s.backend = r.oneOf('backend', isBackendPreference, BACKEND_PREFERENCES) ?? s.backend;
+  s.solver = r.oneOf('solver', isEngineSolver, ENGINE_SOLVERS);
+  s.solver2 = r.oneOf('solver2', isEngineSolver, ENGINE_SOLVERS) ?? s.solver2;
   const inDt = (v: number): boolean => v >= DT_MIN && v <= DT_MAX;
-  s.dt = num(p, 'dt', inDt) ?? s.dt;
-  s.dt2 = num(p, 'dt2', inDt) ?? s.dt;
-  s.rtol = num(p, 'rtol', (v) => v >= RTOL_RANGE[0] && v <= RTOL_RANGE[1]) ?? s.rtol;
-  s.spf = num(p, 'spf', (v) => Number.isInteger(v) && v >= 1 && v <= 64) ?? s.spf;
-  s.seed = num(p, 'seed', (v) => Number.isInteger(v) && v >= 0 && v <= 0xffffffff) ?? s.seed;
-  s.size = num(p, 'size', (v) => (GRID_SIZES as readonly number[]).includes(v)) ?? s.size;
-  s.zoom = num(p, 'zoom', (v) => (ZOOMS as readonly number[]).includes(v)) ?? s.zoom;
+  s.dt = r.num('dt', inDt, range(DT_MIN, DT_MAX)) ?? s.dt;
+  s.dt2 = r.num('dt2', inDt, range(DT_MIN, DT_MAX)) ?? s.dt;
+  s.rtol = r.num('rtol', (v) => v >= RTOL_RANGE[0] && v <= RTOL_RANGE[1], range(...RTOL_RANGE)) ?? s.rtol;
+  s.spf = r.num('spf', (v) => Number.isInteger(v) && v >= 1 && v <= 64, intRange(1, 64)) ?? s.spf;
+  s.seed = r.num('seed', (v) => Number.isInteger(v) && v >= 0 && v <= 0xffffffff, intRange(0, 0xffffffff)) ?? s.seed;
+  s.size = r.num('size', (v) => (GRID_SIZES as readonly number[]).includes(v), `one of ${GRID_SIZES.join(', ')}`) ?? s.size;
+  s.zoom = r.num('zoom', (v) => (ZOOMS as readonly number[]).includes(v), `one of ${ZOOMS.join(', ')}`) ?? s.zoom;
   const inSpacing = (v: number): boolean => v >= SPACING_RANGE[0] && v <= SPACING_RANGE[1];
-  s.dx = num(p, 'dx', inSpacing) ?? s.dx;
-  s.dy = num(p, 'dy', inSpacing) ?? s.dy;
-  const view = p.get('view');
-  s.view = view === null || view === 'rgb' ? -1 : (num(p, 'view', (v) => Number.isInteger(v) && v >= 0 && v < 64) ?? -1);
+  s.dx = r.num('dx', inSpacing, range(...SPACING_RANGE)) ?? s.dx;
+  s.dy = r.num('dy', inSpacing, range(...SPACING_RANGE)) ?? s.dy;
+  const view = r.raw('view');
+  s.view = view === null || view === 'rgb' ? -1 : (r.num('view', (v) => Number.isInteger(v) && v >= 0 && v < 64, 'rgb or a channel in [0, 63]') ?? -1);
   s.autoReset = p.get('autoreset') === '1';
   s.compare = p.get('compare') === '1';
   s.playing = p.get('paused') !== '1';
-  s.stop = num(p, 'stop', (v) => Number.isInteger(v) && v >= 0) ?? 0;
-  return s;
+  s.stop = r.num('stop', (v) => Number.isInteger(v) && v >= 0, 'an integer >= 0') ?? 0;
+  s.rotation = r.num('rotation', (v) => v >= ROTATION_RANGE[0] && v <= ROTATION_RANGE[1], `a number of degrees in [${ROTATION_RANGE[0]}, ${ROTATION_RANGE[1]}]`) ?? s.rotation;
+  s.alignment = r.oneOf('alignment', isAlignment, ALIGNMENTS) ?? s.alignment;
+  return { state: s, ignored: r.ignored };
 }
 
 /** Only the values that differ from the defaults, in a fixed order. */
@@ -138,5 +193,7 @@ export function serializeState(s: DemoState): string {
   }
   if (!s.playing) p.set('paused', '1');
   if (s.stop > 0) p.set('stop', String(s.stop));
+  if (s.rotation !== d.rotation) p.set('rotation', String(s.rotation));
+  if (s.alignment !== d.alignment) p.set('alignment', s.alignment);
   return `?${p.toString()}`;
 }

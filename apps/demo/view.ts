@@ -1,4 +1,6 @@
 import { adaptiveOf, type DemoApp, dtOf, type Panel, panelSteps, solverOf, updateUrl, view } from './app.js';
+import type { Ui } from './ui.js';
+import type { IgnoredParam } from './url-state.js';
 
 // What the page shows of the state: the panels' canvases, their labels and readouts, and
 // the controls' values.
@@ -74,6 +76,9 @@ export function syncControls(app: DemoApp): void {
   ui.zoom.value = String(state.zoom);
   ui.dx.value = String(state.dx);
   ui.dy.value = String(state.dy);
+  ui.rotation.value = String(state.rotation);
+  ui.rotationValue.value = `${state.rotation}°`;
+  ui.alignment.value = state.alignment;
   ui.view.value = String(state.view);
   ui.backend.value = state.backend;
   ui.compare.checked = state.compare;
@@ -84,4 +89,11 @@ export function syncControls(app: DemoApp): void {
   showPlaying(app);
   showPanels(app);
   updateUrl(app);
+}
+
+/** The link's values that fell back to their defaults (url-state.ts), said once at load; the URL is rewritten without them. */
+export function showUrlNotice(ui: Ui, ignored: readonly IgnoredParam[]): void {
+  ui.urlNotice.hidden = ignored.length === 0;
+  ui.urlNotice.textContent = ignored.length === 0 ? '' : `Ignored in the link, using the defaults instead: ${ignored.map((i) => i.message).join('; ')}.`;
+  ui.urlNotice.dataset['ignored'] = ignored.map((i) => i.key).join(' ');
 }

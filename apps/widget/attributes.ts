@@ -1,3 +1,4 @@
+import { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES } from '../../src/alignment.js';
 import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
 import { DEFAULT_TOLERANCE } from '../../src/controller.js';
 import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver } from '../../src/pairs.js';
@@ -20,9 +21,13 @@ export interface WidgetConfig {
   /** Stop after this many steps (deterministic stills); undefined: run forever. */
   readonly maxSteps: number | undefined;
   readonly paused: boolean;
+  /** The perception's rotation in degrees (docs/method.md section 1); default 0. */
+  readonly rotation: number;
+  /** The perception's alignment field; default 'cartesian' (the plain grid). */
+  readonly alignment: Alignment;
 }
 
-export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'rtol', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused'] as const;
+export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'rtol', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused', 'rotation', 'alignment'] as const;
 
 export const SIZE_RANGE = [8, 512] as const;
 export const DT_RANGE = [0.001, 2] as const;
@@ -96,6 +101,21 @@ export function parseAttributes(get: Get): Parsed {
   if (isBackendPreference(backendRaw)) backend = backendRaw;
   else errors.bad('backend', `backend="${backendRaw}" must be one of auto, webgpu, cpu`);
   const paused = get('paused') !== null;
+  const rotationRaw = get('rotation');
+  let rotation = 0;
+  if (rotationRaw !== null) {
+    const v = Number(rotationRaw.trim());
+    // Any angle turns the texture; past MAX_ROTATION_DEGREES it is a typo, and float32 radians lose the degree.
+    if (rotationRaw.trim() === '' || !Number.isFinite(v) || Math.abs(v) > MAX_ROTATION_DEGREES)
+      errors.bad('rotation', `rotation="${rotationRaw}" must be a number of degrees in [-${MAX_ROTATION_DEGREES}, ${MAX_ROTATION_DEGREES}]`);
+    else rotation = v;
+  }
+  const alignmentRaw = get('alignment');
+  let alignment: Alignment = 'cartesian';
+  if (alignmentRaw !== null) {
+    if (isAlignment(alignmentRaw)) alignment = alignmentRaw;
+    else errors.bad('alignment', `alignment="${alignmentRaw}" must be one of ${ALIGNMENTS.join(', ')}`);
+  }
   if (errors.list.length > 0) return { ok: false, errors: errors.list };
-  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused } };
+  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused, rotation, alignment } };
 }

@@ -1,3 +1,4 @@
+import { perceptionAngles } from '../../src/alignment.js';
 import { chooseBackend, forgetFailedProbe } from '../../src/backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import type { DeviceLostEvent, EngineOptions } from '../../src/engine.js';
@@ -5,6 +6,7 @@ import { defaultSolver } from '../../src/engine-core.js';
 import { DeviceLostError } from '../../src/errors.js';
 import { type AnyEngine, createEngine } from '../../src/factory.js';
 import { type LoadedModel, loadModel } from '../../src/load.js';
+import type { ScalarOrMap } from '../../src/params.js';
 import { recreateEngine } from '../../src/recover.js';
 import { LossBudget } from '../../src/recovery-policy.js';
 import type { SolverName } from '../../src/tableaux.js';
@@ -31,6 +33,9 @@ export interface WidgetErrorDetail {
 }
 
 const messageOf = (e: unknown): string => (e instanceof Error ? e.message : String(e));
+
+/** The perception angle of the element's grid (radians: a number for cartesian, else a size x size map). */
+const angleOf = (config: WidgetConfig): ScalarOrMap => perceptionAngles(config.alignment, config.rotation, config.size, config.size);
 
 export class NoiseNcaElement extends HTMLElement {
   static readonly observedAttributes = [...WIDGET_ATTRIBUTES];
@@ -132,6 +137,8 @@ export class NoiseNcaElement extends HTMLElement {
         if (name === 'solver') engine.setSolver(parsed.config.solver ?? this.trainedSolver ?? engine.solver);
         if (name === 'dt') engine.setDt(parsed.config.dt ?? 1);
         if (name === 'rtol') engine.setTolerance({ rtol: parsed.config.rtol ?? DEFAULT_RTOL });
+        // The running texture turns in place (a removed attribute goes back to 0 / cartesian).
+        if (name === 'rotation' || name === 'alignment') engine.setAngle(angleOf(parsed.config));
         // A diverged state is garbage under any solver: a change restarts it from the seed.
         const reset = name === 'seed' || this.state === 'diverged';
         this.setState(parsed.config.paused ? 'paused' : 'running', '');
@@ -255,7 +262,15 @@ export class NoiseNcaElement extends HTMLElement {
   }
 
   private engineOptions(config: WidgetConfig, trained: SolverName): EngineOptions {
-    return { width: config.size, height: config.size, seed: config.seed, solver: config.solver ?? trained, dt: config.dt ?? 1, tolerance: { rtol: config.rtol ?? DEFAULT_RTOL } };
+    return {
+      width: config.size,
+      height: config.size,
+      seed: config.seed,
+      solver: config.solver ?? trained,
+      dt: config.dt ?? 1,
+      angle: angleOf(config),
+      tolerance: { rtol: config.rtol ?? DEFAULT_RTOL },
+    };
   }
 
   /** Puts a new engine in place of the current one, on a new canvas, and runs it. */
@@ -311,7 +326,7 @@ export class NoiseNcaElement extends HTMLElement {
     this.attempt(gen, () => this.recover(gen));
   }
 
-  /** A new engine with the same model, solver, dt and seed, restarted from the seed. */
+  /** A new engine with the same model, solver, dt, perception angle and seed, restarted from the seed. */
   private async recover(gen: number): Promise<void> {
     const loaded = this.loaded;
     const trained = this.trainedSolver;
@@ -323,12 +338,13 @@ export class NoiseNcaElement extends HTMLElement {
       return;
     }
     this.install(r.engine, r.reason, true);
-    // Attributes changed while it recovered (solver, dt, seed) apply now.
+    // Attributes changed while it recovered (solver, dt, rtol, rotation, alignment, seed) apply now.
     const now = this.config;
     if (now && now !== config) {
       r.engine.setSolver(now.solver ?? trained);
       r.engine.setDt(now.dt ?? 1);
       r.engine.setTolerance({ rtol: now.rtol ?? DEFAULT_RTOL });
+      r.engine.setAngle(angleOf(now));
       if (now.seed !== config.seed) {
         await r.engine.reset(now.seed);
         if (gen === this.generation) this.draw();

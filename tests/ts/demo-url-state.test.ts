@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { DEFAULT_STATE, type DemoState, parseState, roundDt, roundRtol, serializeState } from '../../apps/demo/url-state.js';
+import { DEFAULT_STATE, type DemoState, parseState, parseStateReport, roundDt, roundRtol, serializeState } from '../../apps/demo/url-state.js';
 
 // The demo's URL state: a link must reproduce the view, and a hand-edited URL with bad
 // values must fall back to the defaults rather than break the page.
@@ -26,6 +26,8 @@ describe('demo URL state', () => {
       dt2: 0.1,
       playing: false,
       stop: 300,
+      rotation: -37.5,
+      alignment: 'bipolar',
     };
     expect(parseState(serializeState(s))).toEqual(s);
   });
@@ -53,8 +55,39 @@ describe('demo URL state', () => {
     ['rtol=0.5', 'rtol'],
     ['rtol=1e-9', 'rtol'],
     ['stop=-3', 'stop'],
-  ] as const)('%s falls back to the default %s', (query, key) => {
-    expect(parseState(`?${query}`)[key]).toEqual(DEFAULT_STATE[key]);
+    ['rotation=abc', 'rotation'],
+    ['rotation=181', 'rotation'],
+    ['rotation=-180.5', 'rotation'],
+    ['rotation=Infinity', 'rotation'],
+    ['alignment=spiral', 'alignment'],
+    ['alignment=Polar', 'alignment'],
+  ] as const)('%s falls back to the default %s, and is reported as ignored', (query, key) => {
+    const { state, ignored } = parseStateReport(`?${query}`);
+    expect(state[key]).toEqual(DEFAULT_STATE[key]);
+    expect(ignored.map((i) => i.key)).toEqual([key]);
+  });
+
+  it('names each ignored parameter, its value and what is allowed', () => {
+    expect(parseStateReport('?alignment=spiral&rotation=abc&dt=0.5').ignored).toEqual([
+      { key: 'rotation', value: 'abc', message: 'rotation="abc" must be a number of degrees in [-180, 180]' },
+      { key: 'alignment', value: 'spiral', message: 'alignment="spiral" must be one of cartesian, polar, bipolar' },
+    ]);
+    expect(parseStateReport('?solver=rk5').ignored[0]?.message).toBe('solver="rk5" must be one of euler, heun, midpoint, ralston, ssprk3, rk4, bs3, dopri5');
+    expect(parseStateReport('?size=100').ignored[0]?.message).toBe('size="100" must be one of 32, 48, 64, 96, 128, 192, 256');
+  });
+
+  it('a clean link, and blank values, ignore nothing', () => {
+    expect(parseStateReport('?dt=0.5&seed=3&rotation=-180&alignment=polar&view=rgb').ignored).toEqual([]);
+    expect(parseStateReport('?rotation=&alignment=&dt=').ignored).toEqual([]);
+  });
+
+  it('rotation and alignment: both ends of the slider are kept; the defaults stay out of the URL', () => {
+    expect(parseState('?rotation=180&alignment=polar')).toMatchObject({ rotation: 180, alignment: 'polar' });
+    expect(parseState('?rotation=-180').rotation).toBe(-180);
+    const url = serializeState({ ...DEFAULT_STATE, rotation: 45, alignment: 'polar' });
+    expect(new URLSearchParams(url).get('rotation')).toBe('45');
+    expect(new URLSearchParams(url).get('alignment')).toBe('polar');
+    expect(serializeState({ ...DEFAULT_STATE, rotation: 0, alignment: 'cartesian' })).toBe('?dt=1&seed=0');
   });
 
   it('view: rgb, a channel, or rgb for nonsense', () => {

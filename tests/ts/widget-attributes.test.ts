@@ -12,7 +12,20 @@ describe('<noise-nca> attributes', () => {
   it('defaults: only src is required', () => {
     expect(parse({ src: 'm/model.json' })).toEqual({
       ok: true,
-      config: { src: 'm/model.json', solver: undefined, dt: undefined, rtol: undefined, seed: 0, size: 128, backend: 'auto', stepsPerFrame: 1, maxSteps: undefined, paused: false },
+      config: {
+        src: 'm/model.json',
+        solver: undefined,
+        dt: undefined,
+        rtol: undefined,
+        seed: 0,
+        size: 128,
+        backend: 'auto',
+        stepsPerFrame: 1,
+        maxSteps: undefined,
+        paused: false,
+        rotation: 0,
+        alignment: 'cartesian',
+      },
     });
   });
 
@@ -24,10 +37,35 @@ describe('<noise-nca> attributes', () => {
   });
 
   it('reads every attribute', () => {
-    const r = parse({ src: 'a.json', solver: 'rk4', dt: '0.5', seed: '7', size: '64', backend: 'cpu', 'steps-per-frame': '4', 'max-steps': '32', paused: '' });
+    const r = parse({
+      src: 'a.json',
+      solver: 'rk4',
+      dt: '0.5',
+      seed: '7',
+      size: '64',
+      backend: 'cpu',
+      'steps-per-frame': '4',
+      'max-steps': '32',
+      paused: '',
+      rotation: '-22.5',
+      alignment: 'bipolar',
+    });
     expect(r).toEqual({
       ok: true,
-      config: { src: 'a.json', solver: 'rk4', dt: 0.5, rtol: undefined, seed: 7, size: 64, backend: 'cpu', stepsPerFrame: 4, maxSteps: 32, paused: true },
+      config: {
+        src: 'a.json',
+        solver: 'rk4',
+        dt: 0.5,
+        rtol: undefined,
+        seed: 7,
+        size: 64,
+        backend: 'cpu',
+        stepsPerFrame: 4,
+        maxSteps: 32,
+        paused: true,
+        rotation: -22.5,
+        alignment: 'bipolar',
+      },
     });
   });
 
@@ -46,8 +84,28 @@ describe('<noise-nca> attributes', () => {
     [{ src: 'a', 'steps-per-frame': '0' }, 'steps-per-frame', '0', 'steps-per-frame="0" must be an integer in [1, 64]'],
     [{ src: 'a', 'max-steps': 'x' }, 'max-steps', 'x', 'max-steps="x" must be an integer in [0, 1000000]'],
     [{ src: 'a', backend: 'gpu' }, 'backend', 'gpu', 'backend="gpu" must be one of auto, webgpu, cpu'],
+    [{ src: 'a', rotation: 'abc' }, 'rotation', 'abc', 'rotation="abc" must be a number of degrees in [-360000, 360000]'],
+    [{ src: 'a', rotation: '' }, 'rotation', '', 'rotation="" must be a number of degrees in [-360000, 360000]'],
+    [{ src: 'a', rotation: 'Infinity' }, 'rotation', 'Infinity', 'rotation="Infinity" must be a number of degrees in [-360000, 360000]'],
+    [{ src: 'a', rotation: '-360001' }, 'rotation', '-360001', 'rotation="-360001" must be a number of degrees in [-360000, 360000]'],
+    [{ src: 'a', alignment: 'spiral' }, 'alignment', 'spiral', 'alignment="spiral" must be one of cartesian, polar, bipolar'],
+    [{ src: 'a', alignment: 'POLAR' }, 'alignment', 'POLAR', 'alignment="POLAR" must be one of cartesian, polar, bipolar'],
   ] as const)('%j: %s', (attrs, attribute, value, message) => {
     expect(parse(attrs)).toEqual({ ok: false, errors: [{ attribute, value, message }] });
+  });
+
+  it('rotation: any finite number of degrees up to MAX_ROTATION_DEGREES, either sign', () => {
+    for (const [raw, v] of [
+      ['90', 90],
+      [' -180 ', -180],
+      ['720', 720],
+      ['360000', 360000],
+      ['-360000', -360000],
+      ['1e-3', 0.001],
+    ] as const) {
+      const r = parse({ src: 'a', rotation: raw });
+      expect(r.ok && r.config.rotation, raw).toBe(v);
+    }
   });
 
   it('reports every bad attribute at once, one problem per attribute', () => {
