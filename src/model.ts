@@ -183,7 +183,7 @@ function readFiles(v: unknown): NcaModel['files'] {
   }
   // model.json is the one source of truth of the weights: a field.onnx is run only when bound to it.
   if (out.onnx !== undefined && out.onnxSha256 === undefined) {
-    throw new ModelFormatError('files.onnx_sha256', 'is missing: files.onnx needs its SHA-256 (re-export, or run scripts/migrate-onnx-digest.sh)');
+    throw new ModelFormatError('files.onnx_sha256', 'is missing: files.onnx needs its SHA-256 (re-export, or run scripts/migrate-models.sh)');
   }
   return out;
 }
