@@ -120,7 +120,7 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
     return rows
 
 
-def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) -> dict[str, list[dict]]:
+def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None) -> dict[str, list[dict]]:
     """Tables as Markdown (tables.md) and one CSV each, plus the figures. Rows of adaptive test
     solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table."""
     points, exact = aggregate(rows), aggregate_exact(rows)
@@ -156,9 +156,10 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | None = None) ->
     (out / "tables.md").write_text("\n".join(md))
     if points:
         plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
-    if images_dir is not None and images_dir.exists():
+    images_dirs = [d for d in ([images_dir] if isinstance(images_dir, Path) else images_dir or []) if d.exists()]
+    if images_dirs:
         models = sorted({r["model"] for r in rows})
-        texture_grid(images_dir, models, ax.test, ax.dts, out / "textures.png", list(dict.fromkeys(k[0] for k in exact_keys(exact))))
+        texture_grid(images_dirs, models, ax.test, ax.dts, out / "textures.png", list(dict.fromkeys(k[0] for k in exact_keys(exact))))
     return tables
 
 
@@ -196,9 +197,18 @@ def study_models(models: list[str], ecfg: EvalConfig, out: Path, ex: Execution |
     return {"tables": write_tables(rows, out, out / "eval" / "images"), "rows": rows}
 
 
-def tables_from_results(results: str | Path, out: Path) -> dict:
-    rows = read_results(results)
-    images = Path(results) / "images" if Path(results).is_dir() else Path(results).parent / "images"
+def tables_from_results(results: str | Path | list[str | Path], out: Path) -> dict:
+    """The tables of one or more nca-eval outputs together (e.g. the fixed-step points and, from a
+    second run, the exact flow); the same (model, test solver, dt, run) given twice is an error."""
+    paths = [Path(r) for r in (results if isinstance(results, list) else [results])]
+    rows = [row for p in paths for row in read_results(p)]
+    seen: set[tuple] = set()
+    for r in rows:
+        key = (r["model"], r["test_solver"], r["dt"], r.get("rtol"), r.get("atol"), r["run"])
+        if key in seen:
+            raise ValueError(f"the nca-eval outputs overlap: {r['model']} under {r['test_solver']} (dt {r['dt']}, run {r['run']}) is in more than one")
+        seen.add(key)
+    images = [p / "images" if p.is_dir() else p.parent / "images" for p in paths]
     return write_tables(rows, out, images)
 
 

@@ -43,8 +43,9 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
     plt.close(fig)
 
 
-def texture_grid(images_dir: Path, models: list[str], solvers: list[str], dts: list[float], path: Path, adaptive: list[str] = ()) -> None:
-    """Rows = models, columns = (test solver, dt), then the adaptive test solvers: the final state of run 0."""
+def texture_grid(images_dirs: list[Path], models: list[str], solvers: list[str], dts: list[float], path: Path, adaptive: list[str] = ()) -> None:
+    """Rows = models, columns = (test solver, dt), then the adaptive test solvers: the final state of run 0,
+    from the first of images_dirs that holds it (one per nca-eval output the tables merge)."""
     cols = [(s, d) for s in solvers for d in dts] + [(s, None) for s in adaptive]
     if not models or not cols:
         return
@@ -52,8 +53,9 @@ def texture_grid(images_dir: Path, models: list[str], solvers: list[str], dts: l
     for i, m in enumerate(models):
         for j, (s, d) in enumerate(cols):
             panel = grid[i][j]
-            f = images_dir / (f"{m}__{s}.png" if d is None else f"{m}__{s}__dt{d:g}.png")
-            if f.exists():
+            name = f"{m}__{s}.png" if d is None else f"{m}__{s}__dt{d:g}.png"
+            f = next((folder / name for folder in images_dirs if (folder / name).exists()), None)
+            if f is not None:
                 panel.imshow(np.asarray(Image.open(f)))
             panel.set_xticks([])
             panel.set_yticks([])

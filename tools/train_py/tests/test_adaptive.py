@@ -507,6 +507,22 @@ def test_only_adaptive_solvers_still_make_tables(tmp_path):
     assert (tmp_path / "exact_flow.csv").is_file() and not (tmp_path / "loss_vs_dt.png").exists()
 
 
+def test_the_tables_merge_a_fixed_step_and_an_exact_flow_evaluation(tmp_path):
+    """nca-study --from-eval A B: the fixed-step points of one nca-eval output and the exact flow of
+    another make one set of tables, the same as from their rows together; overlapping outputs are refused."""
+    from nca_lab.evaluate import write_results
+    from nca_lab.study import tables_from_results
+
+    rows = _rows_with_exact_flow()
+    write_results([r for r in rows if r["dt"] is not None], tmp_path / "fixed")
+    write_results([r for r in rows if r["dt"] is None], tmp_path / "exact")
+    merged = tables_from_results([tmp_path / "fixed", tmp_path / "exact"], tmp_path / "merged")
+    assert merged == write_tables(rows, tmp_path / "together")
+    assert len(merged["exact_flow"]) == 2 and merged["table2_convergence"][0]["exact dopri5"] is not None
+    with pytest.raises(ValueError, match="overlap: t0-euler under dopri5"):
+        tables_from_results([tmp_path / "exact", tmp_path / "exact"], tmp_path / "twice")
+
+
 # --- The golden fixture for the TypeScript engines -----------------------------------------------
 
 

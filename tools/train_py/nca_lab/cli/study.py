@@ -24,7 +24,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", choices=sorted(PRESETS), default="quick", help="scale of the study (default: quick); with --models, its evaluation settings")
     p.add_argument("--textures-dir", default="../shared/textures", help="folder of the texture images")
     p.add_argument("--out", default=None, help="output folder (default: runs/study-PRESET)")
-    p.add_argument("--from-eval", default=None, help="skip training and evaluation: make the tables from this nca-eval output")
+    p.add_argument("--from-eval", nargs="+", default=None, metavar="EVAL_OUT",
+                   help="skip training and evaluation: make the tables from these nca-eval outputs (merged, e.g. fixed-step and exact-flow runs)")
     p.add_argument("--models", nargs="+", default=None, help="skip training: evaluate these models (folders, model.json, checkpoints, imports) and make the tables")
     p.add_argument("--train-solver", default=None, help="with --models: training solver of imported checkpoints")
     p.add_argument("--solver-pattern", default=None, help="with --models: imports' training solver from their file names, e.g. '{solver}_{index}'")
