@@ -387,6 +387,9 @@ BAD_FLAGS = [
     (["--atol", "0"], "--atol must be a positive finite number"),
     (["--atol=-1"], "--atol must be a positive finite number"),
     (["--atol", "inf"], "--atol must be a positive finite number"),
+    (["--dt-min", "nan"], "--dt-min must be a positive finite number, got nan"),
+    (["--dt-max", "0"], "--dt-max must be a positive finite number"),
+    (["--dt-min", "5", "--dt-max", "1"], "--dt-min must be below --dt-max, got 5.0 and 1.0"),
 ]
 
 

@@ -35,6 +35,8 @@ def parser() -> argparse.ArgumentParser:
                    help="test solvers instead of the preset's (euler heun rk4): fixed-step ones and the adaptive bs3, dopri5")
     p.add_argument("--rtol", type=float, default=None, help="relative tolerance of the adaptive test solvers (default: 1e-3)")
     p.add_argument("--atol", type=float, default=None, help="absolute tolerance of the adaptive test solvers (default: 1e-6)")
+    p.add_argument("--dt-min", type=float, default=None, help="adaptive test solvers: a rejected step below this dt is an error (default: 1e-4)")
+    p.add_argument("--dt-max", type=float, default=None, help="adaptive test solvers: the largest step (default: 10)")
     p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda (default: auto)")
     p.add_argument("--scheduler", default=None, help="run the jobs on Dask: 'local' (a LocalCluster) or a scheduler address (tcp://host:8786)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes, or LocalCluster workers (default: 1)")
@@ -51,7 +53,9 @@ def _main() -> None:
     out = check_output_dir(args.out or f"runs/study-{args.preset}", "--out")
     ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device)
     template = PRESETS[args.preset].eval
-    solver_flags = {"solvers": tuple(args.test_solvers) if args.test_solvers else None, "rtol": args.rtol, "atol": args.atol}
+    solver_flags = {
+        "solvers": tuple(args.test_solvers) if args.test_solvers else None, "rtol": args.rtol, "atol": args.atol, "dt_min": args.dt_min, "dt_max": args.dt_max,
+    }
     template = replace(template, **{k: v for k, v in solver_flags.items() if v is not None})
     check_solver_settings(template)  # before any training
     if args.from_eval:
