@@ -180,3 +180,8 @@ export function solverLabel(s: EngineSolver): string {
 export function adaptiveOf(app: DemoApp, i: number): boolean {
   return isPairName(solverOf(app, i));
 }
+
+/** Panel i's step setting for file names: its dt, or for an adaptive solver the tolerance that chose its steps. */
+export function stepTag(app: DemoApp, i: number): string {
+  return adaptiveOf(app, i) ? `rtol${app.state.rtol}` : `dt${dtOf(app, i)}`;
+}

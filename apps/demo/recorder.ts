@@ -1,4 +1,4 @@
-import { type DemoApp, panelSteps, perceptionTag, solverOf } from './app.js';
+import { type DemoApp, panelSteps, perceptionTag, solverOf, stepTag } from './app.js';
 import { saveBlob } from './download.js';
 import type { Recording } from './recording-state.js';
 
@@ -36,7 +36,7 @@ export function formatElapsed(ms: number, limitMs: number): string {
 
 function recordingName(app: DemoApp): string {
   const { state } = app;
-  const parts = [state.model, solverOf(app, 0), `dt${state.dt}`, ...perceptionTag(app), `seed${state.seed}`, `step${panelSteps(app.panels[0])}`];
+  const parts = [state.model, solverOf(app, 0), stepTag(app, 0), ...perceptionTag(app), `seed${state.seed}`, `step${panelSteps(app.panels[0])}`];
   return `noise-nca-${parts.join('-')}.webm`;
 }
 

@@ -1,4 +1,4 @@
-import { type DemoApp, enqueue, panelSteps, perceptionTag, solverOf } from './app.js';
+import { type DemoApp, enqueue, panelSteps, perceptionTag, solverOf, stepTag } from './app.js';
 import { saveBlob } from './download.js';
 import { render } from './view.js';
 
@@ -22,8 +22,8 @@ export function composite(app: DemoApp): HTMLCanvasElement {
 
 function snapshotName(app: DemoApp): string {
   const { state } = app;
-  const parts = [state.model, solverOf(app, 0), `dt${state.dt}`];
-  if (state.compare) parts.push('vs', solverOf(app, 1), `dt${state.dt2}`);
+  const parts = [state.model, solverOf(app, 0), stepTag(app, 0)];
+  if (state.compare) parts.push('vs', solverOf(app, 1), stepTag(app, 1));
   parts.push(...perceptionTag(app));
   parts.push(`seed${state.seed}`, `step${panelSteps(app.panels[0])}`);
   return `noise-nca-${parts.join('-')}.png`;

@@ -400,6 +400,14 @@ test('PNG snapshot downloads the panels', async ({ page }) => {
   expect(bytes.readUInt32BE(20)).toBe(32);
 });
 
+test('a snapshot names an adaptive panel by its tolerance, not the dt slider it ignores', async ({ page }) => {
+  await openDemo(page, { ...CPU32, compare: 1, solver2: 'dopri5', rtol: 0.0001 });
+  await run(page, 1);
+  const download = page.waitForEvent('download');
+  await page.locator('#snapshot').click();
+  expect((await download).suggestedFilename()).toBe('noise-nca-bubbly_0101-rk4-rk4-dt1-vs-dopri5-rtol0.0001-seed7-step1.png');
+});
+
 test('keyboard shortcuts', async ({ page }) => {
   await openDemo(page, CPU32);
   await page.locator('h1').click();
