@@ -19,6 +19,8 @@ await demoAt('model=banded_0037-rk4&seed=1', 200, 'docs/screenshots/demo.png');
 await demoAt('model=honeycombed_0061-rk4&seed=1&compare=1&solver=rk4&solver2=euler', 200, 'docs/screenshots/demo-compare-rk4-vs-euler.png');
 // The exact flow next to a fixed-step solver: an RK4-trained model under dopri5 (left) and Euler (right).
 await demoAt('model=banded_0037-rk4-64px&seed=1&compare=1&solver=dopri5&solver2=euler', 200, 'docs/screenshots/demo-compare-dopri5-vs-euler.png');
+// The perception aligned on the polar field: the banded texture's bands become rings around the centre.
+await demoAt('model=banded_0037-heun-128px&seed=1&alignment=polar', 300, 'docs/screenshots/demo-polar.png');
 // The example page: wait for the Euler widget's diverged state, then pause the other.
 await page.goto(`${base}/examples/two-widgets.html`);
 await page.waitForFunction(() => document.querySelector('#right')?.getAttribute('state') === 'diverged' && document.querySelector('#left')?.steps >= 150, null, {
@@ -27,4 +29,4 @@ await page.waitForFunction(() => document.querySelector('#right')?.getAttribute(
 await page.evaluate(() => document.querySelector('#left')?.setAttribute('paused', ''));
 await page.screenshot({ path: 'docs/screenshots/two-widgets.png' });
 await browser.close();
-console.log('wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, two-widgets.png');
+console.log('wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, demo-polar.png, two-widgets.png');
