@@ -8,9 +8,10 @@ import { referenceRun } from './helpers/reference.js';
 import { quarterTurn } from './helpers/rotate.js';
 
 // The CPU engine's perception angle (docs/method.md, "Rotation and alignment of the
-// perception"): EngineCore's validation and queue order for setAngle, angle 0 as the plain
-// model bit for bit, and the turn's direction without any fixture. The golden cases with an
-// angle run in cpu-engine.test.ts. Tolerance 1e-4, as for the golden fixtures.
+// perception"): EngineCore's validation of setAngle, a setAngle during a step, angle 0 as the
+// plain model bit for bit, and the turn's direction without any fixture. The golden cases with
+// an angle, and setAngle's order among the other setters, run in cpu-engine.test.ts. Tolerance
+// 1e-4, as for the golden fixtures.
 const TOLERANCE = 1e-4;
 
 const golden = loadGolden();
@@ -106,30 +107,6 @@ describe('CPU engine: the perception angle', () => {
     // The opposite turn, and no turn, read the turned state in the wrong frame.
     expect(maxAbsDiff(await turned(-Math.PI / 2), want)).toBeGreaterThan(100 * TOLERANCE);
     expect(maxAbsDiff(await turned(0), want)).toBeGreaterThan(100 * TOLERANCE);
-  });
-
-  it('setAngle between queued steps takes effect in call order', async () => {
-    const e = await CpuEngine.create(model, onnx, { ...size, solver: 'euler' });
-    const ref = await CpuEngine.create(model, onnx, { ...size, solver: 'euler' });
-    try {
-      // Queued without awaiting: each step must use the angle set before it was called.
-      const queued = [e.step(1)];
-      e.setAngle(0.8);
-      queued.push(e.step(1));
-      e.setAngle(angleMap);
-      queued.push(e.step(1));
-      expect(sameBits(e.angle as Float32Array, angleMap)).toBe(true);
-      await Promise.all(queued);
-      await ref.step(1);
-      ref.setAngle(0.8);
-      await ref.step(1);
-      ref.setAngle(angleMap);
-      await ref.step(1);
-      expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
-    } finally {
-      e.destroy();
-      ref.destroy();
-    }
   });
 
   it('a setAngle during a multi-stage step takes effect after it: the step uses one angle', async () => {

@@ -139,13 +139,23 @@ describe('CPU engine behaviour', () => {
       queued.push(e.step(1));
       e.setSpacing(2, 1);
       queued.push(e.step(1));
+      e.setAngle(0.8);
+      queued.push(e.step(1));
+      const angleMap = Float32Array.from({ length: size.width * size.height }, (_, i) => Math.sin(i * 0.37) * 2);
+      e.setAngle(angleMap);
+      queued.push(e.step(1));
       expect(e.solver).toBe('heun');
+      expect(sameBits(e.angle as Float32Array, angleMap)).toBe(true);
       await Promise.all(queued);
       await ref.step(1);
       ref.setSolver('heun');
       ref.setDt(0.5);
       await ref.step(1);
       ref.setSpacing(2, 1);
+      await ref.step(1);
+      ref.setAngle(0.8);
+      await ref.step(1);
+      ref.setAngle(angleMap);
       await ref.step(1);
       expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
     } finally {

@@ -1,5 +1,4 @@
 import { afterAll, beforeAll, expect, it } from 'vitest';
-import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { EngineConfigError } from '../../src/errors.js';
 import { GpuEngine, type GpuEngineOptions } from '../../src/gpu/gpu-engine.js';
 import { seededState } from '../../src/noise.js';
@@ -10,7 +9,7 @@ import { quarterTurn } from './helpers/rotate.js';
 
 // The WebGPU engine's perception angle (docs/method.md, "Rotation and alignment of the
 // perception"): the per-cell frame (1/dx, 1/dy, cos, sin) of the field kernel against a
-// plain-loop reference and the CPU engine, angle 0 as the plain kernel bit for bit, the turn's
+// plain-loop reference (and the CPU engine: gpu-engine.test.ts), angle 0 as the plain kernel bit for bit, the turn's
 // direction without any fixture, and setAngle / setSpacing in queue order (both rewrite the
 // frame). The golden cases with an angle run in gpu-engine.test.ts. Tolerance 1e-4, as there.
 const TOLERANCE = 1e-4;
@@ -59,25 +58,6 @@ describeGpu('WebGPU engine: the perception angle (Dawn)', gpuHandle, () => {
     expect(maxAbsDiff(want, referenceRun(m, 5, H, W, solver, dt, invDx, invDy, 3))).toBeGreaterThan(100 * TOLERANCE);
     expect(maxAbs(want)).toBeLessThan(50);
     expect(maxAbsDiff(got, want)).toBeLessThanOrEqual(TOLERANCE);
-  });
-
-  it('matches the CPU engine step for step with an angle map on a 64 x 48 grid (rk4, dt 0.5)', async () => {
-    const [W, H] = [64, 48];
-    const angle = Float32Array.from({ length: W * H }, (_, i) => Math.atan2((i % W) - W / 2 + 0.5, Math.floor(i / W) - H / 2 + 0.5) + 0.25);
-    const opts = { width: W, height: H, seed: 11, solver: 'rk4', dt: 0.5, angle } as const;
-    const cpu = await CpuEngine.create(model, golden.onnx, opts);
-    const gpu = await GpuEngine.create(model, { ...opts, device });
-    try {
-      await withValidation(device, async () => {
-        for (let i = 0; i < 3; i++) {
-          await Promise.all([cpu.step(2), gpu.step(2)]);
-          expect(maxAbsDiff(await gpu.readState(), await cpu.readState())).toBeLessThanOrEqual(TOLERANCE);
-        }
-      });
-    } finally {
-      cpu.destroy();
-      gpu.destroy();
-    }
   });
 
   it('angle 0 (the default, a scalar, a map of zeros, or set back from another) is the plain kernel bit for bit', async () => {

@@ -59,8 +59,14 @@ describeGpu('WebGPU engine (Dawn)', gpuHandle, () => {
     });
   });
 
-  it('matches the CPU engine step for step on a 64 x 48 grid (rk4, dt 0.5)', async () => {
-    const opts = { width: 64, height: 48, seed: 11, solver: 'rk4', dt: 0.5 } as const;
+  // The second case turns the perception by a polar-like angle map plus a constant (docs/method.md).
+  const [W, H] = [64, 48];
+  const angleMap = Float32Array.from({ length: W * H }, (_, i) => Math.atan2((i % W) - W / 2 + 0.5, Math.floor(i / W) - H / 2 + 0.5) + 0.25);
+  it.each([
+    ['', undefined],
+    [' with an angle map', angleMap],
+  ])('matches the CPU engine step for step on a 64 x 48 grid (rk4, dt 0.5)%s', async (_label, angle) => {
+    const opts = { width: W, height: H, seed: 11, solver: 'rk4', dt: 0.5, ...(angle ? { angle } : {}) } as const;
     const cpu = await CpuEngine.create(golden.model, golden.onnx, opts);
     const gpu = await GpuEngine.create(golden.model, { ...opts, device });
     try {
