@@ -5,6 +5,10 @@
 # OUT (docs/results/zoo). Incremental: nca-eval caches each model's results by its weights in
 # runs/eval-zoo, so a rerun after more textures finish evaluates only the new models.
 #
+# The same models also run under dopri5 (the exact flow, issue 12; rtol 1e-3, atol 1e-6) with the
+# same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
+# columns and the exact_flow table.
+#
 # Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
 # instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
 # window (the last 300) are the paper's.
@@ -15,6 +19,7 @@ RUNS=${RUNS:-4}
 GRID=${GRID:-64}
 OUT=${OUT:-docs/results/zoo}
 EVAL_DIR=${EVAL_DIR:-runs/eval-zoo}
+EXACT_DIR=${EXACT_DIR:-runs/eval-zoo-exact}
 scripts/setup-python.sh
 bin=tools/train_py/.venv/bin
 models=()
@@ -34,4 +39,7 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
 "$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EVAL_DIR" \
   --solvers euler heun rk4 --dts 1.0 0.5 0.1 --horizon 1000 --window 300 --runs "$RUNS" \
   --size "$GRID" --seed 7 --no-progress
-"$bin/nca-study" --from-eval "$EVAL_DIR" --out "$OUT"
+"$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EXACT_DIR" \
+  --solvers dopri5 --rtol 1e-3 --atol 1e-6 --horizon 1000 --window 300 --runs "$RUNS" \
+  --size "$GRID" --seed 7 --no-progress
+"$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
