@@ -91,12 +91,13 @@ def golden_errors(fixtures: Path, device: torch.device) -> list[tuple[str, str, 
         for i, case in enumerate(doc["cases"]):
             dx, lx = spacing(case["dx"], f"cases[{i}].dx")
             dy, ly = spacing(case["dy"], f"cases[{i}].dy")
+            angle, la = spacing(case.get("angle", 0.0), f"cases[{i}].angle")  # radians, omitted = 0
             s = s0
             for _ in range(case["steps"]):
-                s = model.step(s, get_tableau(case["solver"]), case["dt"], dx, dy)
+                s = model.step(s, get_tableau(case["solver"]), case["dt"], dx, dy, angle=angle)
             want = torch.from_numpy(decode_f32(case["state"], [1, c, h, w], f"cases[{i}].state").copy()).to(device)
             err = (s - want).abs().max().item()
-            title = f"{case['solver']} dt={case['dt']:g} steps={case['steps']} dx={lx} dy={ly}"
+            title = f"{case['solver']} dt={case['dt']:g} steps={case['steps']} dx={lx} dy={ly}" + ("" if "angle" not in case else f" angle={la}")
             rows.append((folder, title, math.inf if math.isnan(err) else err))
     return rows
 

@@ -15,6 +15,8 @@ interface RawCase {
   steps: number;
   dx: number | { map: string };
   dy: number | { map: string };
+  /** The perception angle (radians; omitted = 0), like dx and dy a number or a map. */
+  angle?: number | { map: string };
   state: string;
 }
 
@@ -49,7 +51,7 @@ async function golden(folder: string, cpuThreads?: number): Promise<{ threads: T
   const raw = (await (await fetch(`${base}golden.json`)).json()) as { model: string; width: number; height: number; seed: number; cases: RawCase[] };
   const { model, onnx } = await fetchModel(`${base}${raw.model}`);
   const plane = raw.width * raw.height;
-  const spacing = (v: RawCase['dx']): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, 'map'));
+  const scalarOrMap = (v: RawCase['dx']): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, 'map'));
   const engine = await CpuEngine.create(model, onnx, { width: raw.width, height: raw.height, seed: raw.seed, ...(cpuThreads ? { cpuThreads } : {}) });
   try {
     const cases = [];
@@ -57,7 +59,8 @@ async function golden(folder: string, cpuThreads?: number): Promise<{ threads: T
       await engine.reset(raw.seed);
       engine.setSolver(c.solver);
       engine.setDt(c.dt);
-      engine.setSpacing(spacing(c.dx), spacing(c.dy));
+      engine.setSpacing(scalarOrMap(c.dx), scalarOrMap(c.dy));
+      engine.setAngle(scalarOrMap(c.angle ?? 0));
       await engine.step(c.steps);
       const state = await engine.readState();
       const want = decodeFloat32(c.state, state.length, `cases[${i}].state`);

@@ -379,6 +379,20 @@ def _file_digest(path: Path) -> str | None:
         return None  # a missing target: loading it (when the model is evaluated) says so
 
 
+# The target scale of a model whose metadata records no training image_size (imported checkpoints):
+# the paper's training size.
+DEFAULT_TARGET_SIZE = 128
+
+
+def target_size(meta: dict) -> int:
+    """The side the target is loaded at: the model's training image_size, whatever the grid size.
+    A local rule grows patterns of the pixel scale it learned, so a 64 px grid of a 128 px model
+    holds a 64 px piece of the 128 px texture; against the target shrunk to 64 px its features would
+    be at twice the scale, and the loss would measure the scale, not the texture (the loss compares
+    feature distributions, so the two sizes need not agree). nca-quality scores the same way."""
+    return int(meta.get("image_size") or DEFAULT_TARGET_SIZE)
+
+
 def cache_key(model: NoiseNCA, meta: dict, target_path: Path) -> dict:
     """What a model's results depend on besides the settings: its weights, its target image's
     content, its loss, and the training labels its rows carry (never its folder name)."""
@@ -386,6 +400,7 @@ def cache_key(model: NoiseNCA, meta: dict, target_path: Path) -> dict:
         "weights": weights_digest(model),
         "target": target_path.name,
         "target_sha256": _file_digest(target_path),
+        "target_size": target_size(meta),
         "loss": meta.get("loss") or "ot",
         "train_solver": meta.get("solver"),
         "train_dt": meta.get("dt"),
@@ -438,7 +453,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
     vgg = VGGFeatures().to(device) if todo else None
     points = eval_points(cfg)
     for batch in _batches(todo, cfg):
-        loss_fns = [TextureLoss(load_target(it.target_path, cfg.size).to(device), it.meta.get("loss") or "ot", vgg=vgg) for it in batch]
+        loss_fns = [TextureLoss(load_target(it.target_path, target_size(it.meta)).to(device), it.meta.get("loss") or "ot", vgg=vgg) for it in batch]
         stack = ModelStack([it.model for it in batch], cfg.field_impl)
         batch_rows: list[list[dict]] = [[] for _ in batch]
         desc = batch[0].label if len(batch) == 1 else f"{len(batch)} models"

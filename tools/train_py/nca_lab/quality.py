@@ -47,7 +47,7 @@ from tqdm import tqdm
 
 from .checkpoint_import import load_any_model
 from .device import resolve_device
-from .evaluate import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig, PointResult, model_label, resolve_target, run_points
+from .evaluate import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig, PointResult, model_label, resolve_target, run_points, target_size
 from .images import load_target
 from .loss import TextureLoss
 from .model import NoiseNCA, to_rgb
@@ -56,7 +56,6 @@ from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
 from .vgg import VGGFeatures
 
-DEFAULT_SIZE = 128  # grid side (and target scale) of models whose metadata records no image_size
 
 
 @dataclass
@@ -154,7 +153,7 @@ def _load(path: str, cfg: QualityConfig, device: torch.device) -> _Item:
     target_path = resolve_target(meta, EvalConfig(textures_dir=cfg.textures_dir), path)
     if not target_path.is_file():
         raise FileNotFoundError(f"{path}: its texture {meta.get('texture')!r} is not in {cfg.textures_dir} (--textures-dir)")
-    train_size = int(meta.get("image_size") or DEFAULT_SIZE)
+    train_size = target_size(meta)  # also the default grid side
     target = load_target(target_path, train_size).to(device)
     return _Item(path, model_label(path), model.eval(), meta, solver, cfg.size or train_size, target_path, target)
 

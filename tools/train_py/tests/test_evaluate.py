@@ -58,6 +58,24 @@ def test_score_is_the_mean_over_the_window(textures_dir):
     assert math.isclose(res.scores[0], ((l2 + l3) / 2).item(), rel_tol=1e-4)
 
 
+def test_the_target_is_at_the_models_training_size_not_the_grids(tmp_path, textures_dir):
+    """A 64 px model on a 32 px grid is scored against the 64 px target (evaluate.target_size): the
+    pixel scale it learned. The same weights recorded as trained at 32 px score differently."""
+    from nca_lab.images import load_target
+
+    m = active_model()
+    paths = [
+        str(export_model_folder(m, tmp_path / f"m{size}", {"source": "test", "texture": "bubbly_0101.jpg", "solver": "euler", "dt": 1.0, "image_size": size}).parent)
+        for size in (32, 64)
+    ]
+    cfg = _cfg(tmp_path, textures_dir, paths, solvers=("euler",), dts=(1.0,), runs=1)
+    scores = {r["model"]: r["score"] for r in evaluate(cfg)}
+    for size in (32, 64):
+        want = run_point(m, TextureLoss(load_target(textures_dir / "bubbly_0101.jpg", size)), "euler", 1.0, cfg).scores[0]
+        assert math.isclose(scores[f"m{size}"], want, rel_tol=1e-4), size
+    assert not math.isclose(scores["m32"], scores["m64"], rel_tol=1e-2)
+
+
 def test_evaluation_resumes_from_partial_results(tmp_path, textures_dir):
     path = _export(tmp_path, active_model(), "m")
     cfg = _cfg(tmp_path, textures_dir, [path], solvers=("euler",), dts=(1.0,))
