@@ -1,4 +1,4 @@
-import { SOLVER_NAMES } from '../../src/tableaux.js';
+import { ENGINE_SOLVERS } from '../../src/pairs.js';
 import { type DemoApp, enqueue } from './app.js';
 import { setDt, setSolver, setZoom, singleStep, togglePlay } from './controls.js';
 import { saveSnapshot } from './snapshot.js';
@@ -6,7 +6,8 @@ import { ZOOMS } from './url-state.js';
 import { render, syncControls } from './view.js';
 
 // Keyboard shortcuts (outside form fields): space play/pause, n step, r reset, p snapshot,
-// c compare, b brush, [ ] dt, - + zoom, v view, 1-6 solver.
+// c compare, b brush, [ ] dt, - + zoom, v view, 1-8 solver (the six fixed-step ones in tableau
+// order, then bs3 and dopri5, as in the solver list).
 
 export function wireKeyboard(app: DemoApp): void {
   document.addEventListener('keydown', (e) => onKey(app, e));
@@ -34,8 +35,8 @@ function onKey(app: DemoApp, e: KeyboardEvent): void {
     state.view = state.view + 1 >= channels ? -1 : state.view + 1;
     syncControls(app);
     void enqueue(app, () => render(app));
-  } else if (/^[1-6]$/.test(k)) {
-    const s = SOLVER_NAMES[Number(k) - 1];
+  } else if (/^[1-9]$/.test(k) && Number(k) <= ENGINE_SOLVERS.length) {
+    const s = ENGINE_SOLVERS[Number(k) - 1];
     if (s) setSolver(app, 0, s);
   } else return;
   e.preventDefault();

@@ -416,6 +416,12 @@ test('keyboard shortcuts', async ({ page }) => {
   expect((await steps(page))[0]).toBe(1);
   await page.keyboard.press('2');
   await expect(page.locator('#solver')).toHaveValue('heun');
+  await page.keyboard.press('8');
+  await expect(page.locator('#solver')).toHaveValue('dopri5');
+  await expect(page.locator('#rtol-row')).toBeVisible();
+  await page.keyboard.press('9'); // no ninth solver: nothing changes
+  await expect(page.locator('#solver')).toHaveValue('dopri5');
+  await page.keyboard.press('2');
   await page.keyboard.press('[');
   await expect(page.locator('#dt-value')).toHaveText('0.794');
   await page.keyboard.press('=');
