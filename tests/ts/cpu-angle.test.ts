@@ -1,6 +1,5 @@
-import { describe, expect, it, vi } from 'vitest';
+import { describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
-import { OrtField } from '../../src/cpu/ort-field.js';
 import { EngineConfigError } from '../../src/errors.js';
 import { seededState } from '../../src/noise.js';
 import { loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
@@ -8,9 +7,9 @@ import { referenceRun } from './helpers/reference.js';
 import { quarterTurn } from './helpers/rotate.js';
 
 // The CPU engine's perception angle (docs/method.md, "Rotation and alignment of the
-// perception"): EngineCore's validation of setAngle, a setAngle during a step, angle 0 as the
-// plain model bit for bit, and the turn's direction without any fixture. The golden cases with
-// an angle, and setAngle's order among the other setters, run in cpu-engine.test.ts. Tolerance
+// perception"): EngineCore's validation of setAngle, angle 0 as the plain model bit for bit,
+// and the turn's direction without any fixture. The golden cases with an angle, setAngle's order
+// among the other setters and a setAngle during a step run in cpu-engine.test.ts. Tolerance
 // 1e-4, as for the golden fixtures.
 const TOLERANCE = 1e-4;
 
@@ -107,37 +106,5 @@ describe('CPU engine: the perception angle', () => {
     // The opposite turn, and no turn, read the turned state in the wrong frame.
     expect(maxAbsDiff(await turned(-Math.PI / 2), want)).toBeGreaterThan(100 * TOLERANCE);
     expect(maxAbsDiff(await turned(0), want)).toBeGreaterThan(100 * TOLERANCE);
-  });
-
-  it('a setAngle during a multi-stage step takes effect after it: the step uses one angle', async () => {
-    const options = { ...size, solver: 'rk4', dt: 1, angle: 0.4 } as const;
-    const oneStep = await stateAfter(() => CpuEngine.create(model, onnx, options), 1);
-    const ref = await CpuEngine.create(model, onnx, options);
-    const e = await CpuEngine.create(model, onnx, options);
-    const evaluate = OrtField.prototype.evaluate;
-    let calls = 0;
-    // setAngle between RK4's first and second field evaluations, while the step awaits them.
-    const spy = vi.spyOn(OrtField.prototype, 'evaluate').mockImplementation(function (this: OrtField, input: Float32Array, out?: Float32Array) {
-      calls++;
-      if (calls === 1) e.setAngle(-1.2);
-      return evaluate.call(this, input, out);
-    });
-    try {
-      await e.step(1);
-      spy.mockRestore();
-      expect(calls).toBe(4);
-      expect(e.angle).toBe(-1.2);
-      expect(sameBits(await e.readState(), oneStep)).toBe(true);
-      // The next step runs at the new angle.
-      await ref.step(1);
-      ref.setAngle(-1.2);
-      await ref.step(1);
-      await e.step(1);
-      expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
-    } finally {
-      spy.mockRestore();
-      e.destroy();
-      ref.destroy();
-    }
   });
 });

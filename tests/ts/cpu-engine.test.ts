@@ -96,28 +96,32 @@ describe('CPU engine behaviour', () => {
     expect(maxAbsDiff(got, want)).toBeLessThanOrEqual(TOLERANCE);
   });
 
-  it('a setDt during a multi-stage step takes effect after it: the step uses one dt', async () => {
-    const options = { ...size, solver: 'rk4', dt: 1 } as const;
+  // A setting made while a step awaits its stages applies from the next step: the step in flight keeps one dt and one angle.
+  it.each([
+    { setter: 'setDt', options: {}, change: (e: CpuEngine) => e.setDt(0.25), read: (e: CpuEngine) => e.dt, value: 0.25 },
+    { setter: 'setAngle', options: { angle: 0.4 }, change: (e: CpuEngine) => e.setAngle(-1.2), read: (e: CpuEngine) => e.angle, value: -1.2 },
+  ])('a $setter during a multi-stage step takes effect after it', async ({ options: extra, change, read, value }) => {
+    const options = { ...size, solver: 'rk4', dt: 1, ...extra } as const;
     const oneStep = await stateAfter(() => CpuEngine.create(golden.model, golden.onnx, options), 1);
     const ref = await CpuEngine.create(golden.model, golden.onnx, options);
     const e = await CpuEngine.create(golden.model, golden.onnx, options);
     const evaluate = OrtField.prototype.evaluate;
     let calls = 0;
-    // setDt between RK4's first and second field evaluations, while the step awaits them.
+    // The setting changes between RK4's first and second field evaluations, while the step awaits them.
     const spy = vi.spyOn(OrtField.prototype, 'evaluate').mockImplementation(function (this: OrtField, input: Float32Array, out?: Float32Array) {
       calls++;
-      if (calls === 1) e.setDt(0.25);
+      if (calls === 1) change(e);
       return evaluate.call(this, input, out);
     });
     try {
       await e.step(1);
       spy.mockRestore();
       expect(calls).toBe(4);
-      expect(e.dt).toBe(0.25);
+      expect(read(e)).toBe(value);
       expect(sameBits(await e.readState(), oneStep)).toBe(true);
-      // The next step runs at the new dt.
+      // The next step runs with the new setting.
       await ref.step(1);
-      ref.setDt(0.25);
+      change(ref);
       await ref.step(1);
       await e.step(1);
       expect(sameBits(await e.readState(), await ref.readState())).toBe(true);
