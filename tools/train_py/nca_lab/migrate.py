@@ -23,7 +23,7 @@ from pathlib import Path
 import onnx
 
 from .model import NoiseNCA
-from .model_format import FILE_LIMITS, ONNX_DIGEST, ModelFormatError, _no_constant, check_file_ref, load_model_document, load_model_file, model_text, onnx_digest
+from .model_format import FILE_LIMITS, ONNX_DIGEST, ModelFormatError, _no_constant, check_file_ref, load_model_file, model_text, onnx_digest
 from .onnx_field import build_field_graph, field_onnx_bytes
 
 CURRENT = "current"
@@ -38,8 +38,8 @@ def migrate_model_folder(folder: str | Path) -> str:
     DIGEST_CORRECTED, REBUILT, NO_ONNX). ModelFormatError for a folder that cannot be migrated."""
     folder = Path(folder)
     path = folder / "model.json"
-    load_model_file(path)  # the loader's checks, size caps included
-    doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
+    model, _ = load_model_file(path)  # the loader's checks, size caps included
+    doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)  # kept whole, to rewrite its digest
     files = doc.get("files") or {}
     if files.get("onnx") is None:
         return NO_ONNX
@@ -47,7 +47,6 @@ def migrate_model_folder(folder: str | Path) -> str:
     if onnx_path.stat().st_size > FILE_LIMITS["max_onnx_bytes"]:
         raise ModelFormatError(f"{onnx_path} is {onnx_path.stat().st_size} bytes; the loader reads at most {FILE_LIMITS['max_onnx_bytes']}")
     data = onnx_path.read_bytes()
-    model, _ = load_model_document(doc)
     current = field_onnx_bytes(model)
     recorded = files.get(ONNX_DIGEST)
     if data == current:
