@@ -7,7 +7,8 @@
 #
 # The same models also run under dopri5 (the exact flow, issue 12; rtol 1e-3, atol 1e-6) with the
 # same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
-# columns and the exact_flow table.
+# columns and the exact_flow table. training.md and training.csv record what the models cost to
+# train (nca-training-summary).
 #
 # Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
 # instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
@@ -43,3 +44,4 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
   --solvers dopri5 --rtol 1e-3 --atol 1e-6 --horizon 1000 --window 300 --runs "$RUNS" \
   --size "$GRID" --seed 7 --no-progress
 "$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
+"$bin/nca-training-summary" "${models[@]}" --out "$OUT"

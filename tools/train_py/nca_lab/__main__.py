@@ -16,6 +16,7 @@ COMMANDS = {
     "bench-train": "bench_train",
     "bench-eval": "bench_eval",
     "migrate": "migrate",
+    "training-summary": "training_summary",
 }
 
 
