@@ -34,6 +34,17 @@ const f32 = (offset: number): StructMember => ({ offset, type: 'f32' });
 /** Largest number of terms one combine can take (CombineParams.coef holds 2 vec4). */
 export const MAX_COMBINE_TERMS = 8;
 
+// The weighted sum of stage slopes that combine.wgsl takes (base + dt * sum coef_i k_i) and
+// error-norm.wgsl takes again for the embedded error: both uniforms start with these members.
+const STAGE_TERMS = {
+  width: u32(0),
+  height: u32(4),
+  n_terms: u32(8),
+  k_stride: u32(12),
+  coef: { offset: 16, type: 'vec4f[2]' },
+  stage: { offset: 48, type: 'vec4u[2]' },
+} as const satisfies { readonly [name: string]: StructMember };
+
 export const KERNELS = {
   field: {
     file: 'field.wgsl.tmpl',
@@ -60,14 +71,7 @@ export const KERNELS = {
     params: {
       name: 'CombineParams',
       size: 80,
-      members: {
-        width: u32(0),
-        height: u32(4),
-        n_terms: u32(8),
-        k_stride: u32(12),
-        coef: { offset: 16, type: 'vec4f[2]' },
-        stage: { offset: 48, type: 'vec4u[2]' },
-      },
+      members: STAGE_TERMS,
     },
   },
   seed: {
@@ -100,12 +104,7 @@ export const KERNELS = {
       name: 'ErrorNormParams',
       size: 96,
       members: {
-        width: u32(0),
-        height: u32(4),
-        n_terms: u32(8),
-        k_stride: u32(12),
-        coef: { offset: 16, type: 'vec4f[2]' },
-        stage: { offset: 48, type: 'vec4u[2]' },
+        ...STAGE_TERMS,
         h: f32(80),
         rtol: f32(84),
         atol: f32(88),
