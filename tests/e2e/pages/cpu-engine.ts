@@ -1,24 +1,12 @@
-import { decodeFloat32, encodeFloat32 } from '../../../src/base64.js';
+import { encodeFloat32 } from '../../../src/base64.js';
 import { CpuEngine } from '../../../src/cpu/cpu-engine.js';
 import { parseModelText } from '../../../src/model.js';
-import type { ScalarOrMap } from '../../../src/params.js';
-import type { SolverName } from '../../../src/tableaux.js';
+import { decodeGolden, maxAbsDiff, type RawGolden } from '../../ts/helpers/golden-format.js';
 
 // The page side of tests/e2e/cpu-threads.spec.ts: runs the CPU engine with a thread count
 // (cpuThreads; undefined = the engine's default) and hands back every final state as the
 // base64 of its bytes, so the spec can compare pages bit for bit. onnxruntime-web keeps one
 // thread count per page, so each count gets a page of its own.
-
-interface RawCase {
-  solver: SolverName;
-  dt: number;
-  steps: number;
-  dx: number | { map: string };
-  dy: number | { map: string };
-  /** The perception angle (radians; omitted = 0), like dx and dy a number or a map. */
-  angle?: number | { map: string };
-  state: string;
-}
 
 interface Threads {
   readonly isolated: boolean;
@@ -36,35 +24,24 @@ function threadsOf(engine: CpuEngine): Threads {
   return { isolated: globalThis.crossOriginIsolated === true, ...engine.threads };
 }
 
-function maxAbsDiff(a: Float32Array, b: Float32Array): number {
-  let m = a.length === b.length ? 0 : Number.POSITIVE_INFINITY;
-  for (let i = 0; i < a.length; i++) {
-    const d = Math.abs((a[i] ?? 0) - (b[i] ?? 0));
-    m = Number.isNaN(d) ? Number.POSITIVE_INFINITY : Math.max(m, d);
-  }
-  return m;
-}
-
 /** Every case of a golden set (tests/fixtures/<folder>): its max abs error and its state's bytes. */
 async function golden(folder: string, cpuThreads?: number): Promise<{ threads: Threads; cases: { title: string; error: number; bits: string }[] }> {
   const base = `/tests/fixtures/${folder}/`;
-  const raw = (await (await fetch(`${base}golden.json`)).json()) as { model: string; width: number; height: number; seed: number; cases: RawCase[] };
+  const raw = (await (await fetch(`${base}golden.json`)).json()) as RawGolden;
   const { model, onnx } = await fetchModel(`${base}${raw.model}`);
-  const plane = raw.width * raw.height;
-  const scalarOrMap = (v: RawCase['dx']): ScalarOrMap => (typeof v === 'number' ? v : decodeFloat32(v.map, plane, 'map'));
-  const engine = await CpuEngine.create(model, onnx, { width: raw.width, height: raw.height, seed: raw.seed, ...(cpuThreads ? { cpuThreads } : {}) });
+  const set = decodeGolden(raw, model, onnx);
+  const engine = await CpuEngine.create(model, onnx, { width: set.width, height: set.height, seed: set.seed, ...(cpuThreads ? { cpuThreads } : {}) });
   try {
     const cases = [];
-    for (const [i, c] of raw.cases.entries()) {
-      await engine.reset(raw.seed);
+    for (const [i, c] of set.cases.entries()) {
+      await engine.reset(set.seed);
       engine.setSolver(c.solver);
       engine.setDt(c.dt);
-      engine.setSpacing(scalarOrMap(c.dx), scalarOrMap(c.dy));
-      engine.setAngle(scalarOrMap(c.angle ?? 0));
+      engine.setSpacing(c.dx, c.dy);
+      engine.setAngle(c.angle);
       await engine.step(c.steps);
       const state = await engine.readState();
-      const want = decodeFloat32(c.state, state.length, `cases[${i}].state`);
-      cases.push({ title: `${folder} #${i} ${c.solver} dt ${c.dt} steps ${c.steps}`, error: maxAbsDiff(state, want), bits: encodeFloat32(state) });
+      cases.push({ title: `${folder} #${i} ${c.title}`, error: maxAbsDiff(state, c.state), bits: encodeFloat32(state) });
     }
     return { threads: threadsOf(engine), cases };
   } finally {
