@@ -16,7 +16,11 @@ from .study_tables import Axes, converged_scores  # noqa: E402
 
 
 def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
-    """One panel per (train, test) pair: thin line per texture, thick line the mean; x marks divergence."""
+    """One panel per (train, test) pair: thin line per texture, thick line the mean; x marks divergence.
+    The loss axis is logarithmic when every score is positive: a collapsed model (loss in the tens)
+    would otherwise flatten the differences of a few percent between the others."""
+    scores = [p.score for p in points.values() if not p.diverged and math.isfinite(p.score)]
+    log_loss = bool(scores) and min(scores) > 0
     fig, grid = plt.subplots(len(ax.train), len(ax.test), figsize=(3.2 * len(ax.test), 2.6 * len(ax.train)), squeeze=False, sharex=True, sharey=True)
     for i, tr in enumerate(ax.train):
         for j, te in enumerate(ax.test):
@@ -24,7 +28,8 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
             mean = []
             for t in ax.textures:
                 ys = [points.get((t, tr, te, dt)) for dt in ax.dts]
-                panel.plot(ax.dts, [p.score if p else math.nan for p in ys], lw=0.7, alpha=0.5)
+                label = t if (i, j) == (0, 0) else None  # one legend, in the first panel
+                panel.plot(ax.dts, [p.score if p else math.nan for p in ys], lw=0.7, alpha=0.5, label=label)
                 for dt, p in zip(ax.dts, ys):
                     if p and p.diverged:  # at the top edge: x in data units, y in axes units
                         panel.plot([dt], [0.95], "rx", transform=panel.get_xaxis_transform())
@@ -33,6 +38,10 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
                 mean.append(np.mean(s) if s else math.nan)
             panel.plot(ax.dts, mean, "k-o", lw=2, ms=3)
             panel.set_xscale("log")
+            if log_loss:
+                panel.set_yscale("log")
+            if (i, j) == (0, 0) and ax.textures:
+                panel.legend(fontsize=6, loc="upper left")
             panel.set_title(f"train {tr} / test {te}", fontsize=9)
             if j == 0:
                 panel.set_ylabel("loss")
