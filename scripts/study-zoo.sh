@@ -8,7 +8,9 @@
 # The same models also run under dopri5 (the exact flow, issue 12; rtol 1e-3, atol 1e-6) with the
 # same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
 # columns and the exact_flow table. training.md and training.csv record what the models cost to
-# train (nca-training-summary).
+# train (nca-training-summary); stiffness.md and stiffness.csv the eigenvalues of each model's
+# Jacobian at its grown texture and the step each solver can take there (nca-stiffness, about
+# 2 minutes per model, not cached).
 #
 # Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
 # instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
@@ -45,3 +47,4 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
   --size "$GRID" --seed 7 --no-progress
 "$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
 "$bin/nca-training-summary" "${models[@]}" --out "$OUT"
+"$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7

@@ -17,6 +17,7 @@ COMMANDS = {
     "bench-eval": "bench_eval",
     "migrate": "migrate",
     "training-summary": "training_summary",
+    "stiffness": "stiffness",
 }
 
 

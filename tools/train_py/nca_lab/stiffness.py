@@ -1,0 +1,200 @@
+"""How stiff a learned field is where it grows its texture, and which step each solver can take there.
+
+Why: Table II shows models trained with RK4 (or Heun) blowing up under Euler at dt 1 while the
+exact flow (dopri5) grows their texture. The frozen-Jacobian view explains that kind of failure:
+near the grown state s*, a small perturbation e evolves as de/dt = J e with J = df/ds(s*). One
+explicit Runge-Kutta step multiplies an eigenmode of J (eigenvalue lam) by R(dt lam), the
+method's stability polynomial, R(z) = 1 + sum_k (b . A^(k-1) . 1) z^k. Euler has R(z) = 1 + z;
+the mode grows under the solver when |R(dt lam)| > 1. For a decaying mode (Re lam < 0) that is a
+failure of the solver, not of the flow, whose factor is |exp(dt lam)| < 1.
+
+What is measured, per model: the grown state s* (its training solver at dt 1 for `horizon` time
+units, one run from the evaluation's seeded noise); two sets of eigenvalues of J, found by ARPACK
+on Jacobian-vector products in float64 (no Jacobian is ever formed): those of largest magnitude
+(the stiff modes, which bound every solver's step) and those of largest imaginary part (the
+oscillatory modes: Euler's and Heun's stability regions miss the imaginary axis, so a weakly
+damped oscillation lam = a + ib grows under Euler as soon as dt > 2|a| / |lam|^2). Then, per
+solver, dt_stable: the largest step at which one step lets none of these decaying modes grow.
+The study's dt above a model's dt_stable predicts that the solver amplifies a mode the flow damps.
+
+Limits, said where the numbers are shown: s* is not an equilibrium (the texture moves, f(s*) != 0;
+its RMS is reported), so this is a local, linear picture; only the modes the two searches find
+are seen (a mode of middling size and damping can bind first); and modes the flow itself
+amplifies (Re lam >= 0, the near-neutral ones of a texture that can shift) are left out of
+dt_stable.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+
+from .checkpoint_import import load_any_model
+from .evaluate import model_label
+from .model import NoiseNCA
+from .solvers import Tableau, get_tableau
+
+DT_SCAN_STEP = 1e-3  # resolution of dt_stable
+DT_SCAN_MAX = 10.0  # the scan's end: a dt_stable at this bound means "no limit found below it"
+
+
+@dataclass
+class StiffnessConfig:
+    models: list[str] = field(default_factory=list)  # model folders, model.json or checkpoints
+    out: str = "runs/stiffness"  # output folder (stiffness.csv, stiffness.md)
+    solvers: tuple[str, ...] = ("euler", "heun", "rk4")  # fixed-step solvers whose dt_stable is given
+    horizon: float = 1000.0  # time units grown (training solver, dt 1) before the Jacobian is taken
+    size: int = 64  # grid side
+    seed: int = 7  # seeded noise of the grown run (nca-eval's default seed)
+    eigenvalues: int = 8  # eigenvalues per search (largest magnitude; largest imaginary part)
+    tol: float = 1e-5  # ARPACK's relative tolerance on the eigenvalues
+
+
+def stability_polynomial(tableau: Tableau) -> np.ndarray:
+    """Coefficients of R(z), lowest power first: 1, then b . A^(k-1) . 1 for k = 1..stages."""
+    a, b = np.array(tableau.a), np.array(tableau.b)
+    coeffs, v = [1.0], np.ones(len(b))
+    for _ in range(tableau.stages):
+        coeffs.append(float(b @ v))
+        v = a @ v
+    return np.array(coeffs)
+
+
+def amplification(tableau: Tableau, z: np.ndarray) -> np.ndarray:
+    """|R(z)|: how much one step multiplies a mode with dt * eigenvalue = z."""
+    return np.abs(np.polynomial.polynomial.polyval(z, stability_polynomial(tableau)))
+
+
+def stable_dt(tableau: Tableau, lams: np.ndarray) -> float:
+    """Largest dt (to DT_SCAN_STEP) up to which no decaying mode of `lams` grows under one step:
+    |R(dt lam)| <= 1 for every lam with Re lam < 0, at every dt of the scan up to it."""
+    decaying = lams[lams.real < 0]
+    if decaying.size == 0:
+        return math.inf
+    dts = np.arange(1, round(DT_SCAN_MAX / DT_SCAN_STEP) + 1) * DT_SCAN_STEP
+    grows = (amplification(tableau, dts[:, None] * decaying[None, :]) > 1 + 1e-12).any(axis=1)
+    first = int(np.argmax(grows)) if grows.any() else len(dts)
+    return float(dts[first - 1]) if first > 0 else 0.0
+
+
+def grown_state(model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> torch.Tensor:
+    s = model.seed(cfg.seed, 1, cfg.size, cfg.size)
+    with torch.no_grad():
+        return model.rollout(s, get_tableau(solver), 1.0, max(1, round(cfg.horizon)))
+
+
+def jacobian_eigenvalues(model: NoiseNCA, state: torch.Tensor, k: int, tol: float, which: str) -> np.ndarray:
+    """k eigenvalues of df/ds at `state` from Jacobian-vector products of the reference field
+    (plain autograd modules) in float64: `which` is ARPACK's choice, LM (largest magnitude) or LI
+    (largest imaginary part)."""
+    m = copy.deepcopy(model).double()
+    s0 = state.detach().double().contiguous()
+    shape, n = s0.shape, s0.numel()
+    if k >= n - 1:
+        raise ValueError(f"{k} eigenvalues is too many for a state of {n} values (ARPACK needs fewer than n - 1)")
+
+    def matvec(v: np.ndarray) -> np.ndarray:
+        tangent = torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64)).view(shape)
+        _, out = torch.func.jvp(m.field_reference, (s0,), (tangent,))
+        return out.detach().reshape(-1).numpy()
+
+    op = LinearOperator((n, n), matvec=matvec, dtype=np.float64)
+    try:
+        return eigs(op, k=k, which=which, tol=tol, return_eigenvectors=False, v0=np.ones(n) / math.sqrt(n))
+    except ArpackNoConvergence as e:
+        raise ValueError(f"ARPACK found {len(e.eigenvalues)} of {k} eigenvalues ({which}); raise --tol") from None
+
+
+def _pairs(lams: np.ndarray) -> str:
+    """One eigenvalue per conjugate pair (Im >= 0), largest magnitude first."""
+    upper = sorted({(round(z.real, 4), round(abs(z.imag), 4)) for z in lams}, key=lambda z: -abs(complex(*z)))
+    return " ".join(f"{re:.4g}{im:+.4g}j" for re, im in upper)
+
+
+def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
+    """One model's row: its grown state's field RMS, its largest eigenvalues and each solver's dt_stable."""
+    model, meta = load_any_model(path)
+    solver = meta.get("solver")
+    if not solver:
+        raise ValueError(f"{path}: its training solver is not recorded; the grown state needs it")
+    state = grown_state(model, solver, cfg)
+    with torch.no_grad():
+        f_rms = float(model.field(state).pow(2).mean().sqrt())
+    big = jacobian_eigenvalues(model, state, cfg.eigenvalues, cfg.tol, "LM")
+    # The largest |lam| bounds the step for stiff decay; the most oscillatory modes bound it for
+    # Euler and Heun, whose stability regions miss the imaginary axis (docstring above).
+    wavy = jacobian_eigenvalues(model, state, cfg.eigenvalues, cfg.tol, "LI")
+    lams = np.concatenate([big, wavy])
+    top, osc = big[np.argmax(np.abs(big))], wavy[np.argmax(np.abs(wavy.imag))]
+    row = {
+        "model": model_label(path),
+        "train_solver": solver,
+        "field_rms": f_rms,
+        "lam_abs_max": float(abs(top)),
+        "lam_top_real": float(top.real),
+        "lam_top_imag": float(abs(top.imag)),
+        "osc_real": float(osc.real),
+        "osc_imag": float(abs(osc.imag)),
+        "max_real": float(lams.real.max()),
+        "eigenvalues_lm": _pairs(big),
+        "eigenvalues_li": _pairs(wavy),
+    }
+    for s in cfg.solvers:
+        row[f"dt_stable_{s}"] = stable_dt(get_tableau(s), lams)
+    return row
+
+
+def _columns(cfg: StiffnessConfig) -> list[str]:
+    head = ["model", "train_solver", "field_rms", "lam_abs_max", "lam_top_real", "lam_top_imag", "osc_real", "osc_imag", "max_real"]
+    return head + [f"dt_stable_{s}" for s in cfg.solvers] + ["eigenvalues_lm", "eigenvalues_li"]
+
+
+def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
+    solvers = list(cfg.solvers)
+    lines = [
+        "# Stiffness of the learned fields at their grown texture (nca-stiffness)",
+        "",
+        f"Each model grown with its training solver at dt 1 for {cfg.horizon:g} time units on a {cfg.size} px grid "
+        f"(seed {cfg.seed}); then, of the Jacobian df/ds there (ARPACK, float64), the {cfg.eigenvalues} eigenvalues "
+        f"of largest magnitude and the {cfg.eigenvalues} of largest imaginary part. `dt stable SOLVER`: the largest "
+        "step at which one SOLVER step lets none of those decaying modes grow (|R(dt lam)| <= 1). The state is not an "
+        "equilibrium (`f rms` says how far), so this is a local, linear picture; tools/train_py/nca_lab/stiffness.py "
+        "explains it and its limits.",
+        "",
+        "| model | training solver | f rms | largest abs(lam) | its Re, abs(Im) | most oscillatory: Re, Im | largest Re found | "
+        + " | ".join(f"dt stable {s}" for s in solvers) + " |",
+        "|---|---|---:|---:|---:|---:|---:|" + "---:|" * len(solvers),
+    ]
+    for r in rows:
+        cells = [f"{r[f'dt_stable_{s}']:.3f}" for s in solvers]
+        lines.append(
+            f"| {r['model']} | {r['train_solver']} | {r['field_rms']:.2e} | {r['lam_abs_max']:.3f} | "
+            f"{r['lam_top_real']:.3f}, {r['lam_top_imag']:.3f} | {r['osc_real']:.3f}, {r['osc_imag']:.3f} | {r['max_real']:.3f} | "
+            + " | ".join(cells) + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
+    if not cfg.models:
+        raise ValueError("no models given")
+    if cfg.eigenvalues < 1 or cfg.size < 3 or cfg.horizon < 0 or not 0 < cfg.tol < 1:
+        raise ValueError("--eigenvalues must be at least 1, --size at least 3, --horizon at least 0 and --tol in (0, 1)")
+    for s in cfg.solvers:
+        get_tableau(s)  # an unknown solver is an error before any work
+    rows = [model_stiffness(p, cfg) for p in cfg.models]
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "stiffness.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=_columns(cfg))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "stiffness.md").write_text(markdown(rows, cfg))
+    return rows
