@@ -166,7 +166,7 @@ def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
         f"of largest magnitude and the {cfg.eigenvalues} of largest imaginary part. `dt stable SOLVER`: the largest "
         "step at which one SOLVER step lets none of those decaying modes grow (|R(dt lam)| <= 1). The state is not an "
         "equilibrium (`f rms` says how far), so this is a local, linear picture; tools/train_py/nca_lab/stiffness.py "
-        "explains it and its limits.",
+        "explains it and its limits. `stiffness.png`: the eigenvalues over the stability regions at dt 1.",
         "",
         "| model | training solver | f rms | largest abs(lam) | its Re, abs(Im) | most oscillatory: Re, Im | largest Re found | "
         + " | ".join(f"dt stable {s}" for s in solvers) + " |",
@@ -180,6 +180,47 @@ def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
             + " | ".join(cells) + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _parse_pairs(text: str) -> np.ndarray:
+    """The eigenvalues of a row's `eigenvalues_*` text, conjugates restored."""
+    upper = np.array([complex(t) for t in text.split()])
+    return np.concatenate([upper, upper[upper.imag != 0].conj()])
+
+
+def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3) -> None:
+    """One panel per model: dt times the eigenvalues found, over the stability regions
+    (|R(z)| <= 1) of Euler, Heun and RK4. A point outside a solver's region is a mode that
+    solver amplifies at this dt. Rows may come from run_stiffness or from stiffness.csv."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lams = [np.concatenate([_parse_pairs(r["eigenvalues_lm"]), _parse_pairs(r["eigenvalues_li"])]) * dt for r in rows]
+    reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams])
+    x, y = np.meshgrid(np.linspace(-reach, 0.6, 400), np.linspace(-reach, reach, 400))
+    styles = {"euler": "tab:red", "heun": "tab:orange", "rk4": "tab:blue"}
+    n_rows = math.ceil(len(rows) / columns)
+    fig, grid = plt.subplots(n_rows, min(columns, len(rows)), figsize=(3.2 * min(columns, len(rows)), 3.2 * n_rows), squeeze=False)
+    for i, (panel, r, z) in enumerate(zip(grid.flat, rows, lams)):
+        for name, color in styles.items():
+            panel.contour(x, y, amplification(get_tableau(name), x + 1j * y), levels=[1.0], colors=color, linewidths=1)
+            panel.plot([], [], color=color, label=name)  # contour sets carry no legend entry
+        panel.plot(z.real, z.imag, "k.", ms=4)
+        panel.axhline(0, color="0.8", lw=0.5)
+        panel.axvline(0, color="0.8", lw=0.5)
+        panel.set_title(f"{r['model']} ({r['train_solver']}-trained)", fontsize=8)
+        panel.set_xlabel(f"Re(dt lam), dt = {dt:g}", fontsize=7)
+        if i % columns == 0:
+            panel.set_ylabel("Im(dt lam)", fontsize=7)
+        panel.set_aspect("equal")
+    grid.flat[0].legend(fontsize=6, loc="upper left", title="|R| = 1", title_fontsize=6)
+    for panel in list(grid.flat)[len(rows):]:
+        panel.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
@@ -197,4 +238,5 @@ def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
         w.writeheader()
         w.writerows(rows)
     (out / "stiffness.md").write_text(markdown(rows, cfg))
+    plot_spectra(rows, out / "stiffness.png")
     return rows

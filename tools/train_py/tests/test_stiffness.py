@@ -9,7 +9,7 @@ import torch
 from nca_lab.cli import stiffness as stiffness_cli
 from nca_lab.model_format import export_model_folder
 from nca_lab.solvers import get_tableau
-from nca_lab.stiffness import StiffnessConfig, jacobian_eigenvalues, run_stiffness, stability_polynomial, stable_dt
+from nca_lab.stiffness import StiffnessConfig, jacobian_eigenvalues, plot_spectra, run_stiffness, stability_polynomial, stable_dt
 from conftest import active_model
 
 
@@ -57,6 +57,7 @@ def test_run_writes_a_row_per_model(tmp_path):
         (saved,) = list(csv.DictReader(f))
     assert saved["model"] == "m" and float(saved["dt_stable_rk4"]) == pytest.approx(row["dt_stable_rk4"])
     assert "| m | heun |" in (tmp_path / "out" / "stiffness.md").read_text()
+    assert (tmp_path / "out" / "stiffness.png").stat().st_size > 1000
 
 
 @pytest.mark.parametrize(
@@ -78,3 +79,10 @@ def test_cli_bad_input_is_one_line(tmp_path, monkeypatch, capsys, argv, needle):
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and err.startswith("error:") and needle in err and "\n" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_spectra_plot_from_the_csv_rows(tmp_path):
+    # stiffness.csv's text columns are enough to redraw the figure (conjugates restored).
+    row = {"model": "m", "train_solver": "rk4", "eigenvalues_lm": "-2+0j -0.2+3j", "eigenvalues_li": "-0.2+3j"}
+    plot_spectra([row, dict(row, model="n")], tmp_path / "s.png")
+    assert (tmp_path / "s.png").stat().st_size > 1000
