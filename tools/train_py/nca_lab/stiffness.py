@@ -125,6 +125,8 @@ def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
     if not solver:
         raise ValueError(f"{path}: its training solver is not recorded; the grown state needs it")
     state = grown_state(model, solver, cfg)
+    if not torch.isfinite(state).all():
+        raise ValueError(f"{path}: the state overflowed under its own training solver ({solver}, dt 1) within {cfg.horizon:g} time units; there is no grown texture to linearise at")
     with torch.no_grad():
         f_rms = float(model.field(state).pow(2).mean().sqrt())
     big = jacobian_eigenvalues(model, state, cfg.eigenvalues, cfg.tol, "LM")

@@ -86,3 +86,15 @@ def test_spectra_plot_from_the_csv_rows(tmp_path):
     row = {"model": "m", "train_solver": "rk4", "eigenvalues_lm": "-2+0j -0.2+3j", "eigenvalues_li": "-0.2+3j"}
     plot_spectra([row, dict(row, model="n")], tmp_path / "s.png")
     assert (tmp_path / "s.png").stat().st_size > 1000
+
+
+def test_a_model_that_overflows_is_refused(tmp_path):
+    training = {"source": "test", "texture": "bubbly_0101.jpg", "solver": "euler", "dt": 1.0, "iterations": 1, "final_loss": 1.0}
+    model = active_model(seed=2, scale=0.02)
+    with torch.no_grad():
+        model.w2.weight.mul_(1e4)  # a field this strong grows without bound
+    folder = export_model_folder(model, tmp_path / "m", training).parent
+    cfg = StiffnessConfig(models=[str(folder)], out=str(tmp_path / "out"), horizon=200, size=6, eigenvalues=4)
+    with pytest.raises(ValueError, match="overflowed"):
+        run_stiffness(cfg)
+    assert not (tmp_path / "out").exists()
