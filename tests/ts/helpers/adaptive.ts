@@ -1,12 +1,11 @@
-import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { type AdaptiveBackend, advanceAdaptive } from '../../../src/adaptive.js';
 import { decodeFloat32 } from '../../../src/base64.js';
 import { DEFAULT_TOLERANCE, type Decision, type StepSizer } from '../../../src/controller.js';
 import type { NcaEngine } from '../../../src/engine.js';
-import { type NcaModel, parseModelText } from '../../../src/model.js';
 import { PAIRS, type PairName } from '../../../src/pairs.js';
-import { FIXTURES } from './fixtures.js';
+import { FIXTURES, readGoldenFolder } from './fixtures.js';
+import { decodeGoldenHeader, type GoldenHeader, type RawGoldenHeader } from './golden-format.js';
 
 // tests/fixtures/golden-adaptive (tests/fixtures/README.md, "Adaptive solvers") and the two
 // ways the engines are held to it: their own controller, and a replay of the recorded attempts.
@@ -48,13 +47,7 @@ export interface AdaptiveCase {
   readonly title: string;
 }
 
-export interface AdaptiveGolden {
-  readonly model: NcaModel;
-  readonly onnx: Uint8Array;
-  readonly height: number;
-  readonly width: number;
-  readonly seed: number;
-  readonly initial: Float32Array;
+export interface AdaptiveGolden extends GoldenHeader {
   readonly cases: readonly AdaptiveCase[];
 }
 
@@ -70,18 +63,11 @@ interface RawCase {
 }
 
 export function loadAdaptiveGolden(): AdaptiveGolden {
-  const dir = join(FIXTURES, 'golden-adaptive');
-  const raw = JSON.parse(readFileSync(join(dir, 'golden.json'), 'utf8')) as { model: string; height: number; width: number; seed: number; initial: string; cases: RawCase[] };
-  const model = parseModelText(readFileSync(join(dir, raw.model), 'utf8'));
-  const onnx = new Uint8Array(readFileSync(join(dir, model.files.onnx ?? 'field.onnx')));
-  const n = model.channels * raw.height * raw.width;
+  const { raw, model, onnx } = readGoldenFolder<RawGoldenHeader & { cases: RawCase[] }>(join(FIXTURES, 'golden-adaptive'));
+  const header = decodeGoldenHeader(raw, model, onnx);
+  const n = header.initial.length;
   return {
-    model,
-    onnx,
-    height: raw.height,
-    width: raw.width,
-    seed: raw.seed,
-    initial: decodeFloat32(raw.initial, n, 'initial'),
+    ...header,
     cases: raw.cases.map((c, i) => ({
       solver: c.solver,
       rtol: c.rtol,

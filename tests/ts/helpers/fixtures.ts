@@ -1,8 +1,8 @@
 import { readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import type { NcaEngine } from '../../../src/engine.js';
-import { parseModelText } from '../../../src/model.js';
-import { decodeGolden, type Golden, type RawGolden } from './golden-format.js';
+import { type NcaModel, parseModelText } from '../../../src/model.js';
+import { decodeGolden, type Golden, type RawGolden, type RawGoldenHeader } from './golden-format.js';
 
 export { type Golden, type GoldenCase, maxAbsDiff } from './golden-format.js';
 
@@ -18,6 +18,13 @@ export function readJson(...parts: string[]): unknown {
 export const GOLDEN_FOLDERS = ['golden', 'golden-noise-nca'] as const;
 export type GoldenFolder = (typeof GOLDEN_FOLDERS)[number];
 
+/** A golden set's folder as files: its golden.json, the model it names (parsed) and that model's onnx bytes. */
+export function readGoldenFolder<R extends RawGoldenHeader>(dir: string): { raw: R; model: NcaModel; onnx: Uint8Array } {
+  const raw = JSON.parse(readFileSync(join(dir, 'golden.json'), 'utf8')) as R;
+  const model = parseModelText(readFileSync(join(dir, raw.model), 'utf8'));
+  return { raw, model, onnx: new Uint8Array(readFileSync(join(dir, model.files.onnx ?? 'field.onnx'))) };
+}
+
 const cached = new Map<string, Golden>();
 
 /** A golden set; `fixtures` is the fixtures folder (the GPU benchmark passes the one it carries). */
@@ -25,9 +32,8 @@ export function loadGolden(folder: GoldenFolder = 'golden', fixtures: string = F
   const dir = join(fixtures, folder);
   const hit = cached.get(dir);
   if (hit) return hit;
-  const raw = JSON.parse(readFileSync(join(dir, 'golden.json'), 'utf8')) as RawGolden;
-  const model = parseModelText(readFileSync(join(dir, raw.model), 'utf8'));
-  const golden = decodeGolden(raw, model, new Uint8Array(readFileSync(join(dir, model.files.onnx ?? 'field.onnx'))));
+  const { raw, model, onnx } = readGoldenFolder<RawGolden>(dir);
+  const golden = decodeGolden(raw, model, onnx);
   cached.set(dir, golden);
   return golden;
 }

@@ -21,14 +21,32 @@ export interface GoldenCase {
   readonly title: string;
 }
 
-export interface Golden {
+/** What every golden set (fixed-step and adaptive) starts with: the model and its seeded state. */
+export interface GoldenHeader {
   readonly model: NcaModel;
   readonly onnx: Uint8Array;
   readonly height: number;
   readonly width: number;
   readonly seed: number;
-  readonly noiseLevel: number;
   readonly initial: Float32Array;
+}
+
+/** The header fields of a golden.json, as nca-fixtures writes them for every set. */
+export interface RawGoldenHeader {
+  model: string;
+  height: number;
+  width: number;
+  seed: number;
+  initial: string;
+}
+
+export function decodeGoldenHeader(raw: RawGoldenHeader, model: NcaModel, onnx: Uint8Array): GoldenHeader {
+  const n = model.channels * raw.height * raw.width;
+  return { model, onnx, height: raw.height, width: raw.width, seed: raw.seed, initial: decodeFloat32(raw.initial, n, 'initial') };
+}
+
+export interface Golden extends GoldenHeader {
+  readonly noiseLevel: number;
   /** f(initial) at dx = dy = 1, when the fixture carries it. */
   readonly field?: Float32Array;
   readonly cases: readonly GoldenCase[];
@@ -47,13 +65,8 @@ interface RawCase {
 }
 
 /** golden.json as nca-fixtures writes it. */
-export interface RawGolden {
-  model: string;
-  height: number;
-  width: number;
-  seed: number;
+export interface RawGolden extends RawGoldenHeader {
   noise_level: number;
-  initial: string;
   field?: string;
   cases: RawCase[];
 }
@@ -67,13 +80,8 @@ export function decodeGolden(raw: RawGolden, model: NcaModel, onnx: Uint8Array):
   // Cases without an angle keep their titles (tests match the two golden sets' cases by title).
   const angleLabel = (v: RawCase['angle']): string => (v === undefined ? '' : ` angle=${label(v)}`);
   return {
-    model,
-    onnx,
-    height: raw.height,
-    width: raw.width,
-    seed: raw.seed,
+    ...decodeGoldenHeader(raw, model, onnx),
     noiseLevel: raw.noise_level,
-    initial: decodeFloat32(raw.initial, n, 'initial'),
     ...(raw.field ? { field: decodeFloat32(raw.field, n, 'field') } : {}),
     cases: raw.cases.map((c, i) => ({
       solver: c.solver,
