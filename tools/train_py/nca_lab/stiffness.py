@@ -90,22 +90,27 @@ def grown_state(model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> torch.Ten
         return model.rollout(s, get_tableau(solver), 1.0, max(1, round(cfg.horizon)))
 
 
-def jacobian_eigenvalues(model: NoiseNCA, state: torch.Tensor, k: int, tol: float, which: str) -> np.ndarray:
-    """k eigenvalues of df/ds at `state` from Jacobian-vector products of the reference field
-    (plain autograd modules) in float64: `which` is ARPACK's choice, LM (largest magnitude) or LI
-    (largest imaginary part)."""
+def jacobian_operator(model: NoiseNCA, state: torch.Tensor) -> LinearOperator:
+    """df/ds at `state` as a matrix-free operator: Jacobian-vector products of the reference field
+    (plain autograd modules) on a float64 copy of the model, built once for every search."""
     m = copy.deepcopy(model).double()
     s0 = state.detach().double().contiguous()
     shape, n = s0.shape, s0.numel()
-    if k >= n - 1:
-        raise ValueError(f"{k} eigenvalues is too many for a state of {n} values (ARPACK needs fewer than n - 1)")
 
     def matvec(v: np.ndarray) -> np.ndarray:
         tangent = torch.from_numpy(np.ascontiguousarray(v, dtype=np.float64)).view(shape)
         _, out = torch.func.jvp(m.field_reference, (s0,), (tangent,))
         return out.detach().reshape(-1).numpy()
 
-    op = LinearOperator((n, n), matvec=matvec, dtype=np.float64)
+    return LinearOperator((n, n), matvec=matvec, dtype=np.float64)
+
+
+def jacobian_eigenvalues(op: LinearOperator, k: int, tol: float, which: str) -> np.ndarray:
+    """k eigenvalues of the Jacobian operator: `which` is ARPACK's choice, LM (largest magnitude)
+    or LI (largest imaginary part)."""
+    n = op.shape[0]
+    if k >= n - 1:
+        raise ValueError(f"{k} eigenvalues is too many for a state of {n} values (ARPACK needs fewer than n - 1)")
     try:
         return eigs(op, k=k, which=which, tol=tol, return_eigenvectors=False, v0=np.ones(n) / math.sqrt(n))
     except ArpackNoConvergence as e:
@@ -129,10 +134,11 @@ def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
         raise ValueError(f"{path}: the state overflowed under its own training solver ({solver}, dt 1) within {cfg.horizon:g} time units; there is no grown texture to linearise at")
     with torch.no_grad():
         f_rms = float(model.field(state).pow(2).mean().sqrt())
-    big = jacobian_eigenvalues(model, state, cfg.eigenvalues, cfg.tol, "LM")
+    op = jacobian_operator(model, state)
+    big = jacobian_eigenvalues(op, cfg.eigenvalues, cfg.tol, "LM")
     # The largest |lam| bounds the step for stiff decay; the most oscillatory modes bound it for
     # Euler and Heun, whose stability regions miss the imaginary axis (docstring above).
-    wavy = jacobian_eigenvalues(model, state, cfg.eigenvalues, cfg.tol, "LI")
+    wavy = jacobian_eigenvalues(op, cfg.eigenvalues, cfg.tol, "LI")
     lams = np.concatenate([big, wavy])
     top, osc = big[np.argmax(np.abs(big))], wavy[np.argmax(np.abs(wavy.imag))]
     row = {
@@ -203,11 +209,12 @@ def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3
     reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams])
     x, y = np.meshgrid(np.linspace(-reach, 0.6, 400), np.linspace(-reach, reach, 400))
     styles = {"euler": "tab:red", "heun": "tab:orange", "rk4": "tab:blue"}
+    regions = {name: amplification(get_tableau(name), x + 1j * y) for name in styles}  # the same in every panel
     n_rows = math.ceil(len(rows) / columns)
     fig, grid = plt.subplots(n_rows, min(columns, len(rows)), figsize=(3.2 * min(columns, len(rows)), 3.2 * n_rows), squeeze=False)
     for i, (panel, r, z) in enumerate(zip(grid.flat, rows, lams)):
         for name, color in styles.items():
-            panel.contour(x, y, amplification(get_tableau(name), x + 1j * y), levels=[1.0], colors=color, linewidths=1)
+            panel.contour(x, y, regions[name], levels=[1.0], colors=color, linewidths=1)
             panel.plot([], [], color=color, label=name)  # contour sets carry no legend entry
         panel.plot(z.real, z.imag, "k.", ms=4)
         panel.axhline(0, color="0.8", lw=0.5)

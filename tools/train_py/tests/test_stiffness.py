@@ -9,7 +9,7 @@ import torch
 from nca_lab.cli import stiffness as stiffness_cli
 from nca_lab.model_format import export_model_folder
 from nca_lab.solvers import get_tableau
-from nca_lab.stiffness import StiffnessConfig, jacobian_eigenvalues, plot_spectra, run_stiffness, stability_polynomial, stable_dt
+from nca_lab.stiffness import StiffnessConfig, jacobian_eigenvalues, jacobian_operator, plot_spectra, run_stiffness, stability_polynomial, stable_dt
 from conftest import active_model
 
 
@@ -39,8 +39,9 @@ def test_eigenvalues_match_the_dense_jacobian():
     m64 = copy.deepcopy(model).double()
     dense = torch.autograd.functional.jacobian(lambda s: m64.field_reference(s.view(state.shape)).reshape(-1), state.double().reshape(-1))
     full = np.linalg.eigvals(dense.numpy())
+    op = jacobian_operator(model, state)
     for which, key in (("LM", np.abs), ("LI", lambda z: np.abs(z.imag))):
-        found = jacobian_eigenvalues(model, state, 6, 1e-10, which)
+        found = jacobian_eigenvalues(op, 6, 1e-10, which)
         want = np.sort(key(full))[-6:]
         assert np.sort(key(found)) == pytest.approx(want, rel=1e-6, abs=1e-9)
 
