@@ -18,7 +18,9 @@ from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
-from .study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, exact_keys, loss_table, to_markdown, wilcoxon_tables
+from .study_tables import (
+    aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
+)  # fmt: skip
 from .train import TrainConfig
 
 PAPER_TEXTURES = (
@@ -125,13 +127,19 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
     solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table."""
     points, exact = aggregate(rows), aggregate_exact(rows)
     ax = axes(points)
-    tables = {"table2_convergence": convergence_table(points, ax, exact), "table3_loss": loss_table(points, ax, exact), **wilcoxon_tables(points, ax)}
+    tables = {
+        "table2_convergence": convergence_table(points, ax, exact),
+        "table3_loss": loss_table(points, ax, exact),
+        "table3_per_texture": per_texture_table(points, ax, exact),
+        **wilcoxon_tables(points, ax),
+    }
     if exact:
         tables["exact_flow"] = exact_flow_table(exact)
     out.mkdir(parents=True, exist_ok=True)
     titles = {
         "table2_convergence": "Table II: convergence ratio (share of textures with no diverged run)",
         "table3_loss": "Table III: mean loss over converged textures",
+        "table3_per_texture": "Table III per texture: each model's mean loss over its runs (diverged: diverged runs / runs)",
         "table4_train_solvers": "Table IV: training solvers compared (paired over textures, fixed test solver and dt)",
         "table5_test_solvers": "Table V: test solvers compared (paired over textures, fixed training solver and dt)",
         "table6_step_sizes": "Table VI: step sizes compared (paired over textures, fixed train-test pair)",

@@ -5,6 +5,7 @@ runs' scores; the texture counts as *diverged* there when any of its runs diverg
 conservative reading of "the state overflows"). Table II is the share of textures that did not
 diverge. Wilcoxon signed-rank tests (scipy.stats.wilcoxon, two-sided) pair textures; a pair
 where either side diverged has no score and is left out, so `n` says how many pairs remained.
+per_texture_table lays Table III out texture by texture, divergences named.
 
 The exact flow: rows of adaptive test solvers (bs3, dopri5; dt None) are aggregated apart
 (aggregate_exact), per (texture, training solver, test solver, rtol, atol), the same way (mean
@@ -217,6 +218,29 @@ def loss_table(points: dict, ax: Axes, exact: dict | None = None) -> list[dict]:
         return {"": float(np.mean(s)) if s else math.nan, "std ": float(np.std(s)) if s else math.nan, "n ": len(s)}
 
     return _pair_table(points, ax, cells, (lambda tr: exact_columns(exact, tr, _mean_loss)) if exact else None)
+
+
+def _texture_cell(p: Point | ExactPoint | None):
+    """A model's mean loss at one point; a diverged point says how many of its runs diverged."""
+    if p is None:
+        return math.nan
+    return f"diverged {p.diverged_runs}/{p.runs}" if p.diverged else p.score
+
+
+def per_texture_table(points: dict, ax: Axes, exact: dict | None = None) -> list[dict]:
+    """Table III texture by texture: one row per (texture, training solver), a column per test
+    solver and dt (then per adaptive solver), each the mean loss over runs or "diverged k/n".
+    The pooled tables above hide which texture a divergence or an ordering came from."""
+    keys = exact_keys(exact) if exact else []
+    textures = sorted(set(ax.textures) | {k[0] for k in exact or {}})
+    rows = []
+    for tex in textures:
+        for tr in ax.train:
+            row = {"texture": tex, "train": tr}
+            row.update({f"{te} dt={dt:g}": _texture_cell(points.get((tex, tr, te, dt))) for te in ax.test for dt in ax.dts})
+            row.update({exact_label(k, keys): _texture_cell(exact.get((tex, tr, k))) for k in keys})
+            rows.append(row)
+    return rows
 
 
 def wilcoxon_pair(a: list[float], b: list[float]) -> dict:

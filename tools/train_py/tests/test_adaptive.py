@@ -27,7 +27,7 @@ from nca_lab.solvers import (
     EMBEDDED_PAIRS, TABLEAUX, AdaptiveIntegrator, Controller, StepSizeTooSmall, embedded_step, error_norm, get_tableau, rk_step, solve_adaptive,
 )  # fmt: skip
 from nca_lab.study import write_tables
-from nca_lab.study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, loss_table
+from nca_lab.study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, loss_table, per_texture_table
 
 from conftest import REPO, active_model
 
@@ -485,6 +485,9 @@ def test_the_exact_flow_table_and_columns():
     assert ii[("euler", "rk4")]["exact dopri5"] == 7 / 8 and ii[("rk4", "euler")]["exact dopri5"] == 1.0
     iii = {(r["train"], r["test"]): r for r in loss_table(points, axes(points), exact)}
     assert iii[("rk4", "rk4")]["exact dopri5"] == pytest.approx(table["rk4"]["loss"])
+    per_texture = {(r["texture"], r["train"]): r for r in per_texture_table(points, axes(points), exact)}
+    assert per_texture[("t0", "euler")]["exact dopri5"] == "diverged 3/3"
+    assert per_texture[("t3", "rk4")]["exact dopri5"] == pytest.approx(1.9)
 
 
 def test_tables_without_adaptive_rows_are_unchanged(tmp_path):

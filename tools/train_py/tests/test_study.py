@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from nca_lab.study import run_study, write_tables
-from nca_lab.study_tables import aggregate, axes, convergence_table, loss_table, wilcoxon_pair, wilcoxon_tables
+from nca_lab.study_tables import aggregate, axes, convergence_table, loss_table, per_texture_table, wilcoxon_pair, wilcoxon_tables
 
 
 def synthetic_rows(n_textures=8):
@@ -43,6 +43,16 @@ def test_loss_table_means_over_converged_textures():
     assert table[("euler", "rk4")]["n dt=1"] == 6
 
 
+def test_per_texture_table_names_each_models_divergence_and_loss():
+    points = aggregate(synthetic_rows())
+    table = {(r["texture"], r["train"]): r for r in per_texture_table(points, axes(points))}
+    assert len(table) == 16
+    assert table[("t0", "euler")]["rk4 dt=1"] == "diverged 3/3"
+    assert table[("t2", "euler")]["rk4 dt=1"] == pytest.approx(1.0 + 0.3 * 2 + 0.5, abs=0.02)
+    assert table[("t1", "rk4")]["euler dt=0.1"] == pytest.approx(1.3, abs=0.02)
+    assert list(table[("t0", "rk4")]) == ["texture", "train", "euler dt=1", "euler dt=0.1", "rk4 dt=1", "rk4 dt=0.1"]
+
+
 def test_wilcoxon_finds_the_planted_difference_and_its_direction():
     points = aggregate(synthetic_rows())
     iv = wilcoxon_tables(points, axes(points))["table4_train_solvers"]
@@ -65,9 +75,9 @@ def test_wilcoxon_against_scipy_directly():
 def test_tables_written_as_markdown_csv_and_plots(tmp_path):
     write_tables(synthetic_rows(), tmp_path)
     md = (tmp_path / "tables.md").read_text()
-    for title in ("Table II", "Table III", "Table IV", "Table V", "Table VI"):
+    for title in ("Table II", "Table III", "Table III per texture", "Table IV", "Table V", "Table VI"):
         assert title in md
-    for name in ("table2_convergence", "table3_loss", "table4_train_solvers", "table5_test_solvers", "table6_step_sizes"):
+    for name in ("table2_convergence", "table3_loss", "table3_per_texture", "table4_train_solvers", "table5_test_solvers", "table6_step_sizes"):
         assert (tmp_path / f"{name}.csv").stat().st_size > 50
     assert (tmp_path / "loss_vs_dt.png").stat().st_size > 1000
 
