@@ -9,8 +9,8 @@
 # same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
 # columns and the exact_flow table. training.md and training.csv record what the models cost to
 # train (nca-training-summary); stiffness.md and stiffness.csv the eigenvalues of each model's
-# Jacobian at its grown texture and the step each solver can take there (nca-stiffness, about
-# 2 minutes per model, not cached).
+# Jacobian at its grown texture and the step each solver can take there (nca-stiffness, 2 to 4
+# minutes per model, cached by weights in STIFFNESS_DIR).
 #
 # Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
 # instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
@@ -23,6 +23,7 @@ GRID=${GRID:-64}
 OUT=${OUT:-docs/results/zoo}
 EVAL_DIR=${EVAL_DIR:-runs/eval-zoo}
 EXACT_DIR=${EXACT_DIR:-runs/eval-zoo-exact}
+STIFFNESS_DIR=${STIFFNESS_DIR:-runs/stiffness-zoo}
 scripts/setup-python.sh
 bin=tools/train_py/.venv/bin
 models=()
@@ -47,4 +48,4 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
   --size "$GRID" --seed 7 --no-progress
 "$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
 "$bin/nca-training-summary" "${models[@]}" --out "$OUT"
-"$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7
+"$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7 --cache "$STIFFNESS_DIR"

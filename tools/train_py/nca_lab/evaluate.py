@@ -466,7 +466,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
                 save_rgb(res.final_rgb, out / "images" / (f"{it.label}__{solver}.png" if dt is None else f"{it.label}__{solver}__dt{dt:g}.png"))
                 model_rows += _point_rows(it, solver, dt, res, cfg)
         for it, model_rows in zip(batch, batch_rows):
-            _write_atomic(it.partial, json.dumps({"settings": settings, "key": it.key, "rows": model_rows}))
+            write_atomic(it.partial, json.dumps({"settings": settings, "key": it.key, "rows": model_rows}))
             done[it.path] = model_rows
     return [row for p in cfg.models for row in done[p]]
 
@@ -478,7 +478,7 @@ def evaluate(cfg: EvalConfig) -> list[dict]:
     return rows
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def write_atomic(path: Path, text: str) -> None:
     """A reader (or a rerun after a kill) sees the old file or the new one, never half of one."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:

@@ -22,14 +22,20 @@ its RMS is reported), so this is a local, linear picture; only the modes the two
 are seen (a mode of middling size and damping can bind first); and modes the flow itself
 amplifies (Re lam >= 0, the near-neutral ones of a texture that can shift) are left out of
 dt_stable.
+
+The grown state costs a full run and the two searches a few hundred Jacobian-vector products, some
+minutes per 64 px model on a CPU; with `cache` each model's row is kept and reused while its weights
+and every setting stay the same, so a rerun on a growing zoo computes only the new models.
 """
 
 from __future__ import annotations
 
 import copy
 import csv
+import json
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +43,7 @@ import torch
 from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
 from .checkpoint_import import load_any_model
-from .evaluate import model_label
+from .evaluate import model_label, weights_digest, write_atomic
 from .model import NoiseNCA
 from .solvers import Tableau, get_tableau
 
@@ -55,6 +61,7 @@ class StiffnessConfig:
     seed: int = 7  # seeded noise of the grown run (nca-eval's default seed)
     eigenvalues: int = 8  # eigenvalues per search (largest magnitude; largest imaginary part)
     tol: float = 1e-5  # ARPACK's relative tolerance on the eigenvalues
+    cache: str = ""  # a folder of each model's row, reused while its weights and these settings are unchanged ("": none)
 
 
 def stability_polynomial(tableau: Tableau) -> np.ndarray:
@@ -124,11 +131,40 @@ def _pairs(lams: np.ndarray) -> str:
 
 
 def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
-    """One model's row: its grown state's field RMS, its largest eigenvalues and each solver's dt_stable."""
+    """One model's row: its grown state's field RMS, its largest eigenvalues and each solver's
+    dt_stable; from cfg.cache when it holds this model's row for the same weights and settings."""
     model, meta = load_any_model(path)
     solver = meta.get("solver")
     if not solver:
         raise ValueError(f"{path}: its training solver is not recorded; the grown state needs it")
+    if not cfg.cache:
+        return _measure(path, model, solver, cfg)
+    saved = Path(cfg.cache) / f"{model_label(path)}.json"
+    settings = {k: v for k, v in asdict(cfg).items() if k not in ("models", "out", "cache")}
+    # Through JSON, so that tuples compare equal to the lists read back.
+    key = json.loads(json.dumps({"weights": weights_digest(model), "train_solver": solver, **settings}))
+    row = _cached_row(saved, key)
+    if row is None:
+        row = _measure(path, model, solver, cfg)
+        saved.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(saved, json.dumps({"key": key, "row": row}))
+    return row
+
+
+def _cached_row(saved: Path, key: dict) -> dict | None:
+    """The row saved under the same key, or None; an unreadable file is named in a warning and
+    measured again (and replaced)."""
+    if not saved.exists():
+        return None
+    try:
+        data = json.loads(saved.read_text())
+        return data["row"] if data["key"] == key else None
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        warnings.warn(f"{saved} is unreadable ({type(e).__name__}: {e}); measuring the model again")
+        return None
+
+
+def _measure(path: str, model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> dict:
     state = grown_state(model, solver, cfg)
     if not torch.isfinite(state).all():
         raise ValueError(f"{path}: the state overflowed under its own training solver ({solver}, dt 1) within {cfg.horizon:g} time units; there is no grown texture to linearise at")

@@ -99,3 +99,28 @@ def test_a_model_that_overflows_is_refused(tmp_path):
     with pytest.raises(ValueError, match="overflowed"):
         run_stiffness(cfg)
     assert not (tmp_path / "out").exists()
+
+
+def test_the_cache_reuses_a_models_row_until_its_weights_or_settings_change(tmp_path, monkeypatch):
+    import nca_lab.stiffness as stiffness
+
+    training = {"source": "test", "texture": "bubbly_0101.jpg", "solver": "euler", "dt": 1.0, "iterations": 1, "final_loss": 1.0}
+    model = active_model(seed=2, scale=0.3)
+    folder = export_model_folder(model, tmp_path / "m", training).parent
+    cfg = StiffnessConfig(models=[str(folder)], out=str(tmp_path / "out"), horizon=3, size=6, eigenvalues=4, cache=str(tmp_path / "cache"))
+    (first,) = run_stiffness(cfg)
+    measured = []
+    real_measure = stiffness._measure
+    monkeypatch.setattr(stiffness, "_measure", lambda *a: measured.append(a[0]) or real_measure(*a))
+    assert run_stiffness(cfg) == [first] and measured == [], "same weights and settings: the saved row"
+    run_stiffness(StiffnessConfig(**{**cfg.__dict__, "horizon": 4}))
+    assert len(measured) == 1, "another horizon is measured again"
+    with torch.no_grad():
+        model.w2.weight.mul_(0.5)
+    export_model_folder(model, tmp_path / "m", training)  # new weights under the same name
+    (second,) = run_stiffness(cfg)
+    assert len(measured) == 2 and second["lam_abs_max"] != first["lam_abs_max"]
+    (tmp_path / "cache" / "m.json").write_text("{not json")
+    with pytest.warns(UserWarning, match="unreadable"):
+        run_stiffness(cfg)
+    assert len(measured) == 3 and "row" in (tmp_path / "cache" / "m.json").read_text()
