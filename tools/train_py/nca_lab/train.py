@@ -103,6 +103,7 @@ class TrainResult:
     losses: list[float] = field(default_factory=list)
     seconds: float = 0.0
     out_dir: Path = Path(".")
+    final_loss: float | None = None  # what model.json records: final_loss(texture losses)
 
 
 # Hard caps on the settings, so that no flag makes a run that cannot finish or fit in memory:
@@ -465,7 +466,7 @@ class _Run:
             from .model_format import export_model_folder
 
             export_model_folder(model, self.out_dir / "export", meta, self.target)
-        return TrainResult(model, self.losses, self.seconds, self.out_dir)
+        return TrainResult(model, self.losses, self.seconds, self.out_dir, meta["final_loss"])
 
 
 def _check_batchable(cfgs: list[TrainConfig]) -> None:

@@ -26,6 +26,7 @@ def test_training_changes_weights_and_writes_outputs(textures_dir, tmp_path):
         assert (out / f).is_file(), f
     meta = json.loads((out / "export/model.json").read_text())["training"]
     assert meta["solver"] == "heun" and meta["iterations"] == 4 and meta["texture"] == "bubbly_0101.jpg"
+    assert res.final_loss == meta["final_loss"], "the result reports the loss model.json records"
 
 
 def test_training_is_seeded_and_reproducible(textures_dir, tmp_path):
@@ -92,3 +93,12 @@ def test_cli_help_lists_every_hyperparameter_with_its_default():
     for flag in ("--solver", "--dt", "--iterations", "--pool-size", "--batch-size", "--reseed-every", "--rollout-min", "--lr", "--lr-milestones", "--lr-gamma", "--loss", "--resume"):
         assert flag in r.stdout, flag
     assert "(default: 3000)" in r.stdout
+
+
+def test_cli_prints_the_final_loss_that_model_json_records(textures_dir, tmp_path):
+    out = tmp_path / "o"
+    r = _cli(str(textures_dir / "bubbly_0101.jpg"), "--out-dir", str(out), "--iterations", "2", "--image-size", "32", "--seed-size", "32",
+             "--pool-size", "4", "--batch-size", "2", "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--no-progress")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    recorded = json.loads((out / "export/model.json").read_text())["training"]["final_loss"]
+    assert f"final loss {recorded:.4f}" in r.stdout

@@ -22,7 +22,10 @@ def _main() -> None:
     check_output_dir(cfg.out_dir, "--out-dir")
     result = train(cfg, resume=args.resume)
     n = len(result.losses)
-    print(f"trained {n} iterations in {result.seconds:.1f} s ({result.seconds / max(n, 1):.3f} s/it); final loss {result.losses[-1]:.4f}")
+    # The figure model.json records (a mean over the last iterations' texture losses), not the
+    # last iteration's noisy total, so the log and the metadata agree.
+    final = "-" if result.final_loss is None else f"{result.final_loss:.4f}"
+    print(f"trained {n} iterations in {result.seconds:.1f} s ({result.seconds / max(n, 1):.3f} s/it); final loss {final}")
     print(f"outputs in {result.out_dir} (checkpoint.pt, loss.png, export/)")
 
 
