@@ -165,6 +165,7 @@ def _cached_row(saved: Path, key: dict) -> dict | None:
 
 
 def _measure(path: str, model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> dict:
+    """The measurement itself: grow, linearise, search the two eigenvalue sets, scan each dt_stable."""
     state = grown_state(model, solver, cfg)
     if not torch.isfinite(state).all():
         raise ValueError(f"{path}: the state overflowed under its own training solver ({solver}, dt 1) within {cfg.horizon:g} time units; there is no grown texture to linearise at")
