@@ -23,7 +23,6 @@ import hashlib
 import json
 import math
 import numbers
-import os
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
 from .images import load_target, save_rgb
 from .loss import TextureLoss
@@ -476,20 +476,6 @@ def evaluate(cfg: EvalConfig) -> list[dict]:
     rows = evaluate_models(cfg)
     write_results(rows, Path(cfg.out))
     return rows
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """A reader (or a rerun after a kill) sees the old file or the new one, never half of one."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _point_rows(it: _Loaded, solver: str, dt: float | None, res: PointResult, cfg: EvalConfig) -> list[dict]:

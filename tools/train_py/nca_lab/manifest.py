@@ -6,6 +6,8 @@ import json
 import os
 from pathlib import Path
 
+from .atomic_file import write_atomic
+
 MANIFEST_VERSION = 1
 
 
@@ -87,7 +89,5 @@ def update_manifest(manifest: Path, model_json: Path) -> dict:
     text = json.dumps(current, indent=2, allow_nan=False) + "\n"  # never a bare NaN: the demo's JSON.parse refuses it
     if len(text.encode("utf-8")) > FILE_LIMITS["max_manifest_bytes"]:
         raise ValueError(f"manifest {manifest} would be {len(text.encode('utf-8'))} bytes; the demo reads at most {FILE_LIMITS['max_manifest_bytes']}")
-    tmp = manifest.with_name(f".{manifest.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, manifest)
+    write_atomic(manifest, text)
     return entry

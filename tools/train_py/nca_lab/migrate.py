@@ -17,11 +17,11 @@ is then exactly the current graph of the weights).
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import onnx
 
+from .atomic_file import write_atomic
 from .model import NoiseNCA
 from .model_format import FILE_LIMITS, ONNX_DIGEST, ModelFormatError, _no_constant, check_file_ref, load_model_file, model_text, onnx_digest
 from .onnx_field import build_field_graph, field_onnx_bytes
@@ -55,7 +55,7 @@ def migrate_model_folder(folder: str | Path) -> str:
         _write_digest(path, doc, onnx_digest(data))
         return DIGEST_ADDED if recorded is None else DIGEST_CORRECTED
     if data == field_onnx_bytes(model, angle_input=False) or (recorded == onnx_digest(data) and is_pre_angle_graph(data, model)):
-        _replace(onnx_path, current)
+        write_atomic(onnx_path, current)
         _write_digest(path, doc, onnx_digest(current))
         return REBUILT
     raise ModelFormatError(
@@ -81,10 +81,4 @@ def _write_digest(path: Path, doc: dict, digest: str) -> None:
     files = doc["files"]
     rest = {k: v for k, v in files.items() if k not in ("onnx", ONNX_DIGEST)}
     doc["files"] = {"onnx": files["onnx"], ONNX_DIGEST: digest, **rest}
-    _replace(path, model_text(doc).encode("utf-8"))  # checked against the loader's contract first
-
-
-def _replace(path: Path, data: bytes) -> None:
-    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    write_atomic(path, model_text(doc).encode("utf-8"))  # checked against the loader's contract first

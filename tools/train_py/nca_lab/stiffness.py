@@ -42,8 +42,9 @@ import numpy as np
 import torch
 from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
+from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
-from .evaluate import model_label, weights_digest, write_atomic
+from .evaluate import model_label, weights_digest
 from .model import NoiseNCA
 from .solvers import Tableau, get_tableau
 
