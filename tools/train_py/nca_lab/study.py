@@ -19,7 +19,7 @@ from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
 from .study_tables import (
-    aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
+    aggregate, aggregate_exact, all_textures, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
 )  # fmt: skip
 from .train import TrainConfig
 
@@ -145,7 +145,7 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
         "table6_step_sizes": "Table VI: step sizes compared (paired over textures, fixed train-test pair)",
         "exact_flow": "The exact flow: adaptive test solvers per training solver (convergence ratio, loss, the dt the controller settled on)",
     }
-    textures = sorted(set(ax.textures) | {k[0] for k in exact})
+    textures = all_textures(ax, exact)
     md = [f"# Study results\n\n{len(textures)} textures: {', '.join(textures)}.\n"
           "Wilcoxon: two-sided signed-rank test of A vs B; `median_diff` = median of A - B; "
           "`A lower` means A had the lower (better) loss.\n"]

@@ -163,6 +163,11 @@ def axes(points: dict) -> Axes:
     )
 
 
+def all_textures(ax: Axes, exact: dict | None) -> list[str]:
+    """Every texture with a fixed-step point (ax) or an adaptive one (exact, from aggregate_exact)."""
+    return sorted(set(ax.textures) | {k[0] for k in exact or {}})
+
+
 def points_at(points: dict, ax: Axes, tr: str, te: str, dt: float) -> list[Point]:
     """The textures' points at one (train solver, test solver, dt), where evaluated."""
     return [points[(t, tr, te, dt)] for t in ax.textures if (t, tr, te, dt) in points]
@@ -232,9 +237,8 @@ def per_texture_table(points: dict, ax: Axes, exact: dict | None = None) -> list
     solver and dt (then per adaptive solver), each the mean loss over runs or "diverged k/n".
     The pooled tables above hide which texture a divergence or an ordering came from."""
     keys = exact_keys(exact) if exact else []
-    textures = sorted(set(ax.textures) | {k[0] for k in exact or {}})
     rows = []
-    for tex in textures:
+    for tex in all_textures(ax, exact):
         for tr in ax.train:
             row = {"texture": tex, "train": tr}
             row.update({f"{te} dt={dt:g}": _texture_cell(points.get((tex, tr, te, dt))) for te in ax.test for dt in ax.dts})

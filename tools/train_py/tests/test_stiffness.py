@@ -1,6 +1,7 @@
 import copy
 import csv
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -113,7 +114,7 @@ def test_the_cache_reuses_a_models_row_until_its_weights_or_settings_change(tmp_
     real_measure = stiffness._measure
     monkeypatch.setattr(stiffness, "_measure", lambda *a: measured.append(a[0]) or real_measure(*a))
     assert run_stiffness(cfg) == [first] and measured == [], "same weights and settings: the saved row"
-    run_stiffness(StiffnessConfig(**{**cfg.__dict__, "horizon": 4}))
+    run_stiffness(replace(cfg, horizon=4))
     assert len(measured) == 1, "another horizon is measured again"
     with torch.no_grad():
         model.w2.weight.mul_(0.5)
