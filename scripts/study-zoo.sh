@@ -10,7 +10,8 @@
 # columns and the exact_flow table. training.md and training.csv record what the models cost to
 # train (nca-training-summary); stiffness.md and stiffness.csv the eigenvalues of each model's
 # Jacobian at its grown texture and the step each solver can take there (nca-stiffness, 2 to 4
-# minutes per model, cached by weights in STIFFNESS_DIR).
+# minutes per model, cached by weights in STIFFNESS_DIR); stiffness_points.md and .csv set each
+# fixed-step point's largest step amplification |R| beside its outcome.
 #
 # Reduced scale against the paper (docs/results/README.md lists it): RUNS runs per point
 # instead of 10 and a GRID px grid instead of 128; the horizon (1000 time units) and the score
@@ -48,4 +49,5 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
   --size "$GRID" --seed 7 --no-progress
 "$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
 "$bin/nca-training-summary" "${models[@]}" --out "$OUT"
-"$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7 --cache "$STIFFNESS_DIR"
+"$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7 --cache "$STIFFNESS_DIR" \
+  --against "$EVAL_DIR"

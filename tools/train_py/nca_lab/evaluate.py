@@ -528,10 +528,49 @@ def write_results(rows: list[dict], out: Path) -> None:
             w.writerow({k: ("" if r.get(k) is None else r[k]) for k in columns})
 
 
+# How results.csv's text reads back into results.json's values (an empty cell is None).
+_CSV_INTS = {"run", "seed", "steps", "rejected_steps"}
+_CSV_FLOATS = {"train_dt", "dt", "diverged_time", "score", "max_abs", "rtol", "atol", "dt_median", "dt_min", "dt_max"}
+
+
+def _csv_value(column: str, text: str):
+    if text == "" and column != "model":
+        return None
+    if column == "diverged":
+        if text not in ("True", "False"):
+            raise ValueError(f"diverged is {text!r}, not True or False")
+        return text == "True"
+    if column in _CSV_INTS:
+        return int(text)
+    if column in _CSV_FLOATS:
+        return float(text)
+    return text
+
+
+def _read_results_csv(p: Path) -> list[dict]:
+    """results.csv's rows as results.json has them: the committed results under docs/ keep only the CSV."""
+    import csv
+
+    with open(p, newline="") as f:
+        reader = csv.DictReader(f)
+        if not set(RESULT_COLUMNS) <= set(reader.fieldnames or []):
+            raise ValueError(f"{p} is not an nca-eval results file: its header lacks {sorted(set(RESULT_COLUMNS) - set(reader.fieldnames or []))}")
+        try:
+            # A fixed-step row has no adaptive columns in results.json; results.csv leaves them empty.
+            return [{k: _csv_value(k, v) for k, v in row.items() if not (k in ADAPTIVE_COLUMNS and v == "")} for row in reader]
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"{p} is not an nca-eval results file: line {reader.line_num}: {e}") from None
+
+
 def read_results(path: str | Path) -> list[dict]:
+    """nca-eval's rows from its output folder (results.json), its results.json or its results.csv."""
     p = Path(path)
     if p.is_dir():
         p = p / "results.json"
+    if p.suffix == ".csv":
+        if not p.is_file():
+            raise FileNotFoundError(f"no evaluation results at {p}; run nca-eval first")
+        return _read_results_csv(p)
     try:
         rows = json.loads(p.read_text())
     except FileNotFoundError:

@@ -44,7 +44,7 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
 from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
-from .evaluate import model_label, weights_digest
+from .evaluate import model_label, read_results, weights_digest
 from .model import NoiseNCA
 from .solvers import Tableau, get_tableau
 
@@ -63,6 +63,7 @@ class StiffnessConfig:
     eigenvalues: int = 8  # eigenvalues per search (largest magnitude; largest imaginary part)
     tol: float = 1e-5  # ARPACK's relative tolerance on the eigenvalues
     cache: str = ""  # a folder of each model's row, reused while its weights and these settings are unchanged ("": none)
+    against: str = ""  # nca-eval results (its folder, results.json or results.csv): each fixed-step point's largest |R| and outcome in stiffness_points.* ("": none)
 
 
 def stability_polynomial(tableau: Tableau) -> np.ndarray:
@@ -141,7 +142,7 @@ def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
     if not cfg.cache:
         return _measure(path, model, solver, cfg)
     saved = Path(cfg.cache) / f"{model_label(path)}.json"
-    settings = {k: v for k, v in asdict(cfg).items() if k not in ("models", "out", "cache")}
+    settings = {k: v for k, v in asdict(cfg).items() if k not in ("models", "out", "cache", "against")}
     # Through JSON, so that tuples compare equal to the lists read back.
     key = json.loads(json.dumps({"weights": weights_digest(model), "train_solver": solver, **settings}))
     row = _cached_row(saved, key)
@@ -228,7 +229,7 @@ def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _parse_pairs(text: str) -> np.ndarray:
+def parse_pairs(text: str) -> np.ndarray:
     """The eigenvalues of a row's `eigenvalues_*` text, conjugates restored."""
     upper = np.array([complex(t) for t in text.split()])
     return np.concatenate([upper, upper[upper.imag != 0].conj()])
@@ -243,7 +244,7 @@ def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    lams = [np.concatenate([_parse_pairs(r["eigenvalues_lm"]), _parse_pairs(r["eigenvalues_li"])]) * dt for r in rows]
+    lams = [np.concatenate([parse_pairs(r["eigenvalues_lm"]), parse_pairs(r["eigenvalues_li"])]) * dt for r in rows]
     reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams])
     x, y = np.meshgrid(np.linspace(-reach, 0.6, 400), np.linspace(-reach, reach, 400))
     styles = {"euler": "tab:red", "heun": "tab:orange", "rk4": "tab:blue"}
@@ -277,6 +278,9 @@ def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
         raise ValueError("--eigenvalues must be at least 1, --size at least 3, --horizon at least 0 and --tol in (0, 1)")
     for s in cfg.solvers:
         get_tableau(s)  # an unknown solver is an error before any work
+    eval_rows = read_results(cfg.against) if cfg.against else None  # so is an unreadable results file
+    if eval_rows is not None and not {model_label(p) for p in cfg.models} & {r["model"] for r in eval_rows}:
+        raise ValueError(f"{cfg.against} holds none of these models; were they evaluated under the same names?")
     rows = [model_stiffness(p, cfg) for p in cfg.models]
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -286,4 +290,8 @@ def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
         w.writerows(rows)
     (out / "stiffness.md").write_text(markdown(rows, cfg))
     plot_spectra(rows, out / "stiffness.png")
+    if eval_rows is not None:
+        from .stiffness_points import write_points  # it builds on this module's amplification
+
+        write_points(rows, eval_rows, out)
     return rows

@@ -282,6 +282,7 @@ def test_adaptive_rows_and_outputs(tmp_path, textures_dir):
     header = (tmp_path / "eval/results.csv").read_text().splitlines()[0]
     assert header.endswith("max_abs,rtol,atol,rejected_steps,dt_median,dt_min,dt_max")
     assert read_results(tmp_path / "eval") == json.loads((tmp_path / "eval/results.json").read_text())
+    assert read_results(tmp_path / "eval/results.csv") == read_results(tmp_path / "eval"), "the CSV reads back the same rows"
     assert (tmp_path / "eval/images/calm__dopri5.png").is_file() and (tmp_path / "eval/images/calm__euler__dt0.5.png").is_file()
     # At dt 0.5 Euler is close to the exact flow already; the exact flow's two solvers agree closer still.
     by = {(r["test_solver"], r["dt"], r["run"]): r["score"] for r in rows}

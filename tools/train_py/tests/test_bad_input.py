@@ -301,5 +301,10 @@ def test_quality_and_study_inputs(trained, tmp_path, textures_dir, monkeypatch, 
     assert "divergence_bound" in cli_error(quality_cli.main, [*q, "--divergence-bound", "nan"], monkeypatch, capsys)
     (tmp_path / "results.json").write_text("{")
     assert "not an nca-eval results file" in cli_error(study_cli.main, ["--from-eval", tmp_path / "results.json", "--out", tmp_path / "s"], monkeypatch, capsys)
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    assert "its header lacks" in cli_error(study_cli.main, ["--from-eval", tmp_path / "other.csv", "--out", tmp_path / "s"], monkeypatch, capsys)
+    header = "model,texture,train_solver,train_dt,test_solver,dt,run,seed,steps,diverged,diverged_time,score,max_abs"
+    (tmp_path / "bad.csv").write_text(f"{header}\nm,t,euler,1.0,euler,1.0,zero,7,10,False,,1.0,1.0\n")
+    assert "line 2" in cli_error(study_cli.main, ["--from-eval", tmp_path / "bad.csv", "--out", tmp_path / "s"], monkeypatch, capsys)
     assert "--workers" in cli_error(study_cli.main, ["--models", trained / "export", "--workers", "0", "--out", tmp_path / "s"], monkeypatch, capsys)
     assert not (tmp_path / "q").exists() and not (tmp_path / "s").exists()

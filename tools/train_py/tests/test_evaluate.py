@@ -30,6 +30,7 @@ def test_grid_rows_and_outputs(tmp_path, textures_dir):
     assert {r["steps"] for r in rows if r["dt"] == 0.5} == {8}
     assert (tmp_path / "eval/results.csv").read_text().startswith("model,texture,train_solver")
     assert read_results(tmp_path / "eval") == json.loads((tmp_path / "eval/results.json").read_text())
+    assert read_results(tmp_path / "eval/results.csv") == read_results(tmp_path / "eval"), "the CSV reads back the same rows"
     assert (tmp_path / "eval/images/calm__rk4__dt0.5.png").is_file()
 
 

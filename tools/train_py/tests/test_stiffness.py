@@ -69,6 +69,8 @@ def test_run_writes_a_row_per_model(tmp_path):
         (["{model}", "--solvers", "dopri5"], "adaptive"),
         (["{model}", "--eigenvalues", "0"], "--eigenvalues"),
         (["{model}", "--size", "2", "--eigenvalues", "3"], "--size"),
+        (["{model}", "--against", "{missing}"], "nca-eval"),
+        (["{model}", "--against", "{model}/model.json"], "not an nca-eval results file"),
     ],
 )
 def test_cli_bad_input_is_one_line(tmp_path, monkeypatch, capsys, argv, needle):
