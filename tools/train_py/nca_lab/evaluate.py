@@ -534,7 +534,7 @@ _CSV_FLOATS = {"train_dt", "dt", "diverged_time", "score", "max_abs", "rtol", "a
 
 
 def _csv_value(column: str, text: str):
-    if text == "" and column != "model":
+    if text == "":
         return None
     if column == "diverged":
         if text not in ("True", "False"):
