@@ -229,10 +229,15 @@ def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def parse_pairs(text: str) -> np.ndarray:
+def _parse_pairs(text: str) -> np.ndarray:
     """The eigenvalues of a row's `eigenvalues_*` text, conjugates restored."""
     upper = np.array([complex(t) for t in text.split()])
     return np.concatenate([upper, upper[upper.imag != 0].conj()])
+
+
+def row_eigenvalues(row: dict) -> np.ndarray:
+    """Both searches' eigenvalues of a row (from run_stiffness or stiffness.csv), read from its text columns."""
+    return np.concatenate([_parse_pairs(row["eigenvalues_lm"]), _parse_pairs(row["eigenvalues_li"])])
 
 
 def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3) -> None:
@@ -244,7 +249,7 @@ def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    lams = [np.concatenate([parse_pairs(r["eigenvalues_lm"]), parse_pairs(r["eigenvalues_li"])]) * dt for r in rows]
+    lams = [row_eigenvalues(r) * dt for r in rows]
     reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams])
     x, y = np.meshgrid(np.linspace(-reach, 0.6, 400), np.linspace(-reach, reach, 400))
     styles = {"euler": "tab:red", "heun": "tab:orange", "rk4": "tab:blue"}

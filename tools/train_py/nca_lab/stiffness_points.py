@@ -21,14 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from .solvers import get_tableau
-from .stiffness import amplification, parse_pairs
+from .stiffness import amplification, row_eigenvalues
 
 COLUMNS = ["model", "train_solver", "test_solver", "dt", "largest_R", "runs", "diverged_runs", "loss"]
 
 
 def largest_amplification(row: dict, solver: str, dt: float) -> float:
     """max |R(dt lam)| of `solver` over the decaying modes of a stiffness row (0 if none decays)."""
-    lams = np.concatenate([parse_pairs(row["eigenvalues_lm"]), parse_pairs(row["eigenvalues_li"])])
+    lams = row_eigenvalues(row)
     decaying = lams[lams.real < 0]
     if decaying.size == 0:
         return 0.0
@@ -70,7 +70,6 @@ def summary(points: list[dict]) -> dict:
         "damped_diverged": sum(1 for p in damped if p["diverged_runs"]),
         "amplified": len(amplified),
         "amplified_diverged": sum(1 for p in amplified if p["diverged_runs"]),
-        "amplified_R_range": (min(p["largest_R"] for p in amplified), max(p["largest_R"] for p in amplified)) if amplified else None,
         "diverged_R_range": (min(p["largest_R"] for p in failed), max(p["largest_R"] for p in failed)) if failed else None,
     }
 
