@@ -19,6 +19,7 @@ median, smallest and largest accepted dt (run_points_adaptive).
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
 import math
@@ -516,8 +517,6 @@ ADAPTIVE_COLUMNS = ["rtol", "atol", "rejected_steps", "dt_median", "dt_min", "dt
 
 
 def write_results(rows: list[dict], out: Path) -> None:
-    import csv
-
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(rows, indent=0))
     columns = RESULT_COLUMNS + (ADAPTIVE_COLUMNS if any("dt_median" in r for r in rows) else [])
@@ -549,8 +548,6 @@ def _csv_value(column: str, text: str):
 
 def _read_results_csv(p: Path) -> list[dict]:
     """results.csv's rows as results.json has them: the committed results under docs/ keep only the CSV."""
-    import csv
-
     with open(p, newline="") as f:
         reader = csv.DictReader(f)
         if not set(RESULT_COLUMNS) <= set(reader.fieldnames or []):
@@ -567,11 +564,9 @@ def read_results(path: str | Path) -> list[dict]:
     p = Path(path)
     if p.is_dir():
         p = p / "results.json"
-    if p.suffix == ".csv":
-        if not p.is_file():
-            raise FileNotFoundError(f"no evaluation results at {p}; run nca-eval first")
-        return _read_results_csv(p)
     try:
+        if p.suffix == ".csv":
+            return _read_results_csv(p)
         rows = json.loads(p.read_text())
     except FileNotFoundError:
         raise FileNotFoundError(f"no evaluation results at {p}; run nca-eval first") from None
