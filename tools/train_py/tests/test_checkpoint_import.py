@@ -130,6 +130,29 @@ def test_a_pickle_payload_is_refused_and_never_runs(tmp_path):
     assert not (tmp_path / "pwned").exists()
 
 
+class NestedLoad:
+    """Unpickling this calls torch.storage._load_from_bytes, PyTorch's own torch.load(weights_only=False)
+    of the bytes inside: here a checkpoint holding the payload."""
+
+    def __init__(self, inner: bytes):
+        self.inner = inner
+
+    def __reduce__(self):
+        return (torch.storage._load_from_bytes, (self.inner,))
+
+
+def test_a_checkpoint_reaching_torchs_own_unsafe_load_is_refused(tmp_path):
+    inner = tmp_path / "inner.pt"
+    torch.save(Payload(tmp_path / "pwned"), inner)
+    path = tmp_path / "nested.pt"
+    torch.save({**official_weights(1.0), "extra": NestedLoad(inner.read_bytes())}, path)
+    with pytest.raises(CheckpointError, match=r"refers to torch\.storage\._load_from_bytes, which a checkpoint may not load"):
+        load_any_model(path)
+    assert not (tmp_path / "pwned").exists()
+    torch.load(path, weights_only=False)  # the nested load is live: unrestricted, it runs the payload
+    assert (tmp_path / "pwned").exists()
+
+
 def test_a_payload_inside_a_whole_module_file_is_refused(tmp_path, notebook_class):
     model = notebook_class()
     model.extra = Payload(tmp_path / "pwned")
