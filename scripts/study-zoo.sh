@@ -3,7 +3,10 @@
 # texture has all three training solvers (Euler, Heun, RK4) exported, tested with Euler, Heun
 # and RK4 at dt 1, 0.5 and 0.1, then Tables II-VI, the plots and the texture grid written to
 # OUT (docs/results/zoo). Incremental: nca-eval caches each model's results by its weights in
-# runs/eval-zoo, so a rerun after more textures finish evaluates only the new models.
+# EVAL_DIR, so a rerun after more textures finish evaluates only the new models. The caches sit
+# in training/zoo/study-cache, tracked beside the checkpoints (about 2.5 MB), because evaluating
+# the zoo again from nothing costs about 15 minutes of CPU per model: committed, the study
+# resumes on a fresh machine as the training does.
 #
 # The same models also run under dopri5 (the exact flow, issue 12; rtol 1e-3, atol 1e-6) with the
 # same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
@@ -22,9 +25,9 @@ SIZE=${SIZE:-128}
 RUNS=${RUNS:-4}
 GRID=${GRID:-64}
 OUT=${OUT:-docs/results/zoo}
-EVAL_DIR=${EVAL_DIR:-runs/eval-zoo}
-EXACT_DIR=${EXACT_DIR:-runs/eval-zoo-exact}
-STIFFNESS_DIR=${STIFFNESS_DIR:-runs/stiffness-zoo}
+EVAL_DIR=${EVAL_DIR:-training/zoo/study-cache/eval}
+EXACT_DIR=${EXACT_DIR:-training/zoo/study-cache/eval-exact}
+STIFFNESS_DIR=${STIFFNESS_DIR:-training/zoo/study-cache/stiffness}
 scripts/setup-python.sh
 bin=tools/train_py/.venv/bin
 models=()
