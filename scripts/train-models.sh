@@ -3,7 +3,9 @@
 # public/models/manifest.json. Resumable: rerun after a stop; exported models are skipped.
 # Used by train-bundled.sh and train-zoo.sh, which set the variables below.
 #
-#   MODELS       "texture:solver ..." (texture = file stem in ../shared/textures)
+#   MODELS       "texture:solver[:seed] ..." (texture = file stem in ../shared/textures; seed:
+#                nca-train's --seed, default 0; a model trained with another seed keeps its id but
+#                trains in TRAIN_DIR/<id>-seed<seed>, so a retrain never resumes the first run)
 #   TRAIN_DIR    where progress lives: TRAIN_DIR/<id>/checkpoint.pt (small enough to commit;
 #                its pool (pool-<iteration>.pt) is not, so a resume on another machine starts from a
 #                fresh pool and says so)
@@ -24,10 +26,9 @@ milestones="$((iterations / 3)) $((2 * iterations / 3))"
 noise=()
 [[ -n ${NOISE_LEVEL:-} ]] && noise=(--noise-level "$NOISE_LEVEL")
 for spec in $MODELS; do
-  texture=${spec%%:*}
-  solver=${spec##*:}
+  IFS=: read -r texture solver seed <<< "$spec"
   id=$texture-$solver${ID_SUFFIX:-}
-  dir=$TRAIN_DIR/$id
+  dir=$TRAIN_DIR/$id${seed:+-seed$seed}
   if [[ -f public/models/$id/model.json ]]; then
     echo "train-models: $id already exported"
     continue
@@ -37,7 +38,7 @@ for spec in $MODELS; do
   # shellcheck disable=SC2086  # milestones is two numbers
   "$bin/nca-train" "../shared/textures/$texture.jpg" --solver "$solver" --iterations "$iterations" \
     --image-size "$size" --seed-size "$size" "${noise[@]}" \
-    --lr-milestones $milestones --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
+    --lr-milestones $milestones --seed "${seed:-0}" --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
   # flock: parallel workers (train-zoo.sh) share manifest.json, which nca-export rewrites.
   flock public/models/.manifest.lock "$bin/nca-export" "$dir/export" --out "public/models/$id" --textures-dir ../shared/textures \
     --manifest public/models/manifest.json

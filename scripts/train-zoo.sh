@@ -16,16 +16,21 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # The pilot's two textures first, then the rest of the zoo: varied kinds from the paper's 20.
 TEXTURES=${TEXTURES:-"banded_0037 bubbly_0101 honeycombed_0061 dotted_0201 cracked_0085 fibrous_0145 interlaced_0081 flames"}
+# Models retrained with another seed after failing nca-quality ("texture:solver:seed"; why:
+# docs/results/README.md, the zoo's row); every other setting is the same.
+RESEEDED=${RESEEDED:-"flames:euler:1"}
 SIZE=${SIZE:-128}
 WORKERS=${WORKERS:-2}
 scripts/setup-python.sh
 mkdir -p training/zoo/logs
-# Each "texture:solver" job, in texture order, goes to the least-loaded worker.
+# Each "texture:solver[:seed]" job, in texture order, goes to the least-loaded worker.
 mapfile -t lists < <(
   for t in $TEXTURES; do printf '%s rk4 250\n%s heun 165\n%s euler 100\n' "$t" "$t" "$t"; done |
-    awk -v n="$WORKERS" '{ best = 0; for (w = 1; w < n; w++) if (load[w] < load[best]) best = w;
-                           load[best] += $3; jobs[best] = jobs[best] " " $1 ":" $2 }
-                         END { for (w = 0; w < n; w++) print jobs[w] }'
+    awk -v n="$WORKERS" -v reseeded="$RESEEDED" '
+      BEGIN { k = split(reseeded, r, " "); for (i = 1; i <= k; i++) { split(r[i], f, ":"); seed[f[1] ":" f[2]] = ":" f[3] } }
+      { best = 0; for (w = 1; w < n; w++) if (load[w] < load[best]) best = w;
+        load[best] += $3; jobs[best] = jobs[best] " " $1 ":" $2 seed[$1 ":" $2] }
+      END { for (w = 0; w < n; w++) print jobs[w] }'
 )
 pids=()
 for w in "${!lists[@]}"; do
