@@ -545,7 +545,11 @@ def test_the_committed_adaptive_fixtures_are_what_the_generator_writes(tmp_path)
     for a, b in zip(new["cases"], old["cases"]):
         assert (a["solver"], a["rtol"], a["atol"], a["evaluations"]) == (b["solver"], b["rtol"], b["atol"], b["evaluations"])
         assert [len(s["rejected"]) for s in a["steps"]] == [len(s["rejected"]) for s in b["steps"]]
-        assert [s["dt"] for s in a["steps"]] == pytest.approx([s["dt"] for s in b["steps"]], rel=1e-6)
+        # float32 all through, and torch's CPU kernels sum in another order on another instruction
+        # set: on an AVX-512 machine the error estimate (a small difference of large sums) moves by
+        # up to 9e-5 relative, and each next dt follows it (dt ~ error^(-1/5)), by up to 2e-5. So
+        # the steps match to 1e-4 relative and the states to 1e-5; the counts above match exactly.
+        assert [s["dt"] for s in a["steps"]] == pytest.approx([s["dt"] for s in b["steps"]], rel=1e-4)
         x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
         assert np.abs(x - y).max() < 1e-5
     assert sum(len(s["rejected"]) for s in old["cases"][2]["steps"]) >= 1, "the forced first step is rejected"
