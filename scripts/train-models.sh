@@ -4,7 +4,7 @@
 # Used by train-bundled.sh and train-zoo.sh, which set the variables below.
 #
 #   MODELS       "texture:solver[:seed] ..." (texture = file stem in ../shared/textures; seed:
-#                nca-train's --seed, default 0; a model trained with another seed keeps its id but
+#                given, it is nca-train's --seed (else nca-train's default); a model given one keeps its id but
 #                trains in TRAIN_DIR/<id>-seed<seed>, so a retrain never resumes the first run)
 #   TRAIN_DIR    where progress lives: TRAIN_DIR/<id>/checkpoint.pt (small enough to commit;
 #                its pool (pool-<iteration>.pt) is not, so a resume on another machine starts from a
@@ -29,6 +29,8 @@ for spec in $MODELS; do
   IFS=: read -r texture solver seed <<< "$spec"
   id=$texture-$solver${ID_SUFFIX:-}
   dir=$TRAIN_DIR/$id${seed:+-seed$seed}
+  seed_flag=()
+  [[ -n $seed ]] && seed_flag=(--seed "$seed")
   if [[ -f public/models/$id/model.json ]]; then
     echo "train-models: $id already exported"
     continue
@@ -38,7 +40,7 @@ for spec in $MODELS; do
   # shellcheck disable=SC2086  # milestones is two numbers
   "$bin/nca-train" "../shared/textures/$texture.jpg" --solver "$solver" --iterations "$iterations" \
     --image-size "$size" --seed-size "$size" "${noise[@]}" \
-    --lr-milestones $milestones --seed "${seed:-0}" --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
+    --lr-milestones $milestones "${seed_flag[@]}" --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
   # flock: parallel workers (train-zoo.sh) share manifest.json, which nca-export rewrites.
   flock public/models/.manifest.lock "$bin/nca-export" "$dir/export" --out "public/models/$id" --textures-dir ../shared/textures \
     --manifest public/models/manifest.json
