@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 from importlib import resources
 from pathlib import Path
 
@@ -87,9 +88,16 @@ def load_vgg16_state(cache: Path | None = None) -> dict[str, torch.Tensor]:
         return torch.load(cached, weights_only=True)
     state = convert_from_onnx(src)
     cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(cached)  # atomic, so a crash never leaves a half-written cache
+    # A temporary file of this call's own, renamed over the cache: a crash never leaves a
+    # half-written cache, and two conversions at once (two training workers started together)
+    # never rename each other's file away.
+    with tempfile.NamedTemporaryFile(dir=cached.parent, prefix=f".{cached.name}.", suffix=".tmp", delete=False) as f:
+        tmp = Path(f.name)
+    try:
+        torch.save(state, tmp)
+        tmp.replace(cached)
+    finally:
+        tmp.unlink(missing_ok=True)
     return state
 
 

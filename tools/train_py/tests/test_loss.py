@@ -1,6 +1,9 @@
+import hashlib
+
 import torch
 
 from nca_lab.loss import TextureLoss, overflow_loss
+from nca_lab import vgg as vgg_module
 from nca_lab.vgg import VGGFeatures, convert_from_onnx, load_vgg16_state, onnx_source_path
 
 
@@ -59,3 +62,28 @@ def test_unknown_loss_kind(vgg):
 
 def test_vgg_module_is_frozen(vgg):
     assert isinstance(vgg, VGGFeatures) and not any(p.requires_grad for p in vgg.parameters())
+
+
+
+def test_a_conversion_during_another_one_leaves_both_intact(tmp_path, monkeypatch):
+    """Two training workers started together both find the cache empty and convert. Here the
+    second one runs whole between the first's write and its rename (the order that lost a
+    worker once): each writes a temporary file of its own, so neither renames the other's away."""
+    real_save = torch.save
+    calls = []
+
+    def save_then_let_another_convert(obj, path):
+        real_save(obj, path)
+        calls.append(path)
+        if len(calls) == 1:
+            load_vgg16_state(tmp_path)
+
+    monkeypatch.setattr(vgg_module.torch, "save", save_then_let_another_convert)
+    state = load_vgg16_state(tmp_path)
+    assert len(calls) == 2 and calls[0] != calls[1]
+    assert [p.name for p in tmp_path.iterdir()] == [f"vgg16_features_{_digest()}.pt"]  # no temporary left
+    assert torch.equal(state["0.bias"], load_vgg16_state(tmp_path)["0.bias"])
+
+
+def _digest() -> str:
+    return hashlib.sha256(onnx_source_path().read_bytes()).hexdigest()[:16]
