@@ -18,6 +18,7 @@ from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
+from .study_primary import primary_tables
 from .study_tables import (
     aggregate, aggregate_exact, all_textures, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
 )  # fmt: skip
@@ -122,12 +123,17 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
     return rows
 
 
-def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None) -> dict[str, list[dict]]:
+def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None, replicate_rows: list[dict] | None = None) -> dict[str, list[dict]]:
     """Tables as Markdown (tables.md) and one CSV each, plus the figures. Rows of adaptive test
-    solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table."""
+    solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table.
+    The pre-registered primary comparison (study_primary.py) leads; replicate_rows, the seed
+    replicates' evaluation, add its confirmatory test and enter no other table."""
     points, exact = aggregate(rows), aggregate_exact(rows)
     ax = axes(points)
+    primary, primary_textures = primary_tables(rows, replicate_rows)
     tables = {
+        "primary": primary,
+        "primary_per_texture": primary_textures,
         "table2_convergence": convergence_table(points, ax, exact),
         "table3_loss": loss_table(points, ax, exact),
         "table3_per_texture": per_texture_table(points, ax, exact),
@@ -137,6 +143,8 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
         tables["exact_flow"] = exact_flow_table(exact)
     out.mkdir(parents=True, exist_ok=True)
     titles = {
+        "primary": "The pre-registered primary comparison: RK4- vs Euler-trained under RK4 at dt 0.1 (median paired relative difference, 95% bootstrap CI, Wilcoxon)",
+        "primary_per_texture": "The primary comparison texture by texture (each cell's loss: mean over runs, then over training seeds)",
         "table2_convergence": "Table II: convergence ratio (share of textures with no diverged run)",
         "table3_loss": "Table III: mean loss over converged textures",
         "table3_per_texture": "Table III per texture: each model's mean loss over its runs (diverged: diverged runs / runs)",
@@ -148,7 +156,7 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
     textures = all_textures(ax, exact)
     md = [f"# Study results\n\n{len(textures)} textures: {', '.join(textures)}.\n"
           "Wilcoxon: two-sided signed-rank test of A vs B; `median_diff` = median of A - B; "
-          "`A lower` means A had the lower (better) loss.\n"]
+          "`A lower` means A had the lower (better) loss; `p_holm`: Holm-adjusted within its table (one family each).\n"]
     if exact:
         md.append("Exact flow: the adaptive test solvers (bs3, dopri5) at their tolerances, the horizon and loss window of "
                   "the fixed-step points. `exact SOLVER` columns of Tables II and III hold the row's training solver's "
@@ -205,18 +213,26 @@ def study_models(models: list[str], ecfg: EvalConfig, out: Path, ex: Execution |
     return {"tables": write_tables(rows, out, out / "eval" / "images"), "rows": rows}
 
 
-def tables_from_results(results: str | Path | list[str | Path], out: Path) -> dict:
-    """The tables of one or more nca-eval outputs together (e.g. the fixed-step points and, from a
-    second run, the exact flow); the same (model, test solver, dt, run) given twice is an error."""
-    paths = [Path(r) for r in (results if isinstance(results, list) else [results])]
+def _read_all(paths: list[Path], seen: set[tuple]) -> list[dict]:
+    """The rows of several nca-eval outputs; the same (model, test solver, dt, run) twice is an error."""
     rows = [row for p in paths for row in read_results(p)]
-    seen: set[tuple] = set()
     for r in rows:
         key = (r["model"], r["test_solver"], r["dt"], r.get("rtol"), r.get("atol"), r["run"])
         if key in seen:
             raise ValueError(f"the nca-eval outputs overlap: {r['model']} under {r['test_solver']} (dt {r['dt']}, run {r['run']}) is in more than one")
         seen.add(key)
+    return rows
+
+
+def tables_from_results(results: str | Path | list[str | Path], out: Path, replicates: list[str | Path] | None = None) -> dict:
+    """The tables of one or more nca-eval outputs together (e.g. the fixed-step points and, from a
+    second run, the exact flow); replicates: the seed replicates' nca-eval outputs, for the
+    primary comparison's confirmatory test (docs/results/README.md, "Pre-registration")."""
+    paths = [Path(r) for r in (results if isinstance(results, list) else [results])]
+    seen: set[tuple] = set()
+    rows = _read_all(paths, seen)
+    replicate_rows = _read_all([Path(r) for r in replicates], seen) if replicates else None
     images = [p / "images" if p.is_dir() else p.parent / "images" for p in paths]
-    return write_tables(rows, out, images)
+    return write_tables(rows, out, images, replicate_rows)
 
 

@@ -25,6 +25,8 @@ from itertools import combinations
 import numpy as np
 from scipy import stats
 
+from .multiple_testing import with_holm
+
 SOLVER_ORDER = ["euler", "heun", "midpoint", "ralston", "ssprk3", "rk4", "bs3", "dopri5"]
 
 
@@ -268,7 +270,8 @@ def _scores(points: dict, ax: Axes, tr: str, te: str, dt: float) -> list[float]:
 
 def wilcoxon_tables(points: dict, ax: Axes) -> dict[str, list[dict]]:
     """Table IV (training solvers paired at a fixed test solver and dt), V (test solvers paired at a
-    fixed training solver and dt) and VI (step sizes paired at a fixed train-test pair)."""
+    fixed training solver and dt) and VI (step sizes paired at a fixed train-test pair), each row
+    with its raw p and its Holm-adjusted p_holm within its table."""
     iv, v, vi = [], [], []
     for te in ax.test:
         for dt in ax.dts:
@@ -282,7 +285,8 @@ def wilcoxon_tables(points: dict, ax: Axes) -> dict[str, list[dict]]:
         for te in ax.test:
             for a, b in combinations(ax.dts, 2):
                 vi.append({"train": tr, "test": te, "A (dt)": a, "B (dt)": b, **wilcoxon_pair(_scores(points, ax, tr, te, a), _scores(points, ax, tr, te, b))})
-    return {"table4_train_solvers": iv, "table5_test_solvers": v, "table6_step_sizes": vi}
+    # Each table is one family of tests: its raw p beside the Holm-adjusted one (multiple_testing.py).
+    return {"table4_train_solvers": with_holm(iv), "table5_test_solvers": with_holm(v), "table6_step_sizes": with_holm(vi)}
 
 
 def _fmt(v) -> str:

@@ -75,7 +75,7 @@ def test_wilcoxon_against_scipy_directly():
 def test_tables_written_as_markdown_csv_and_plots(tmp_path):
     write_tables(synthetic_rows(), tmp_path)
     md = (tmp_path / "tables.md").read_text()
-    for title in ("Table II", "Table III", "Table III per texture", "Table IV", "Table V", "Table VI"):
+    for title in ("primary comparison", "Table II", "Table III", "Table III per texture", "Table IV", "Table V", "Table VI", "p_holm"):
         assert title in md
     for name in ("table2_convergence", "table3_loss", "table3_per_texture", "table4_train_solvers", "table5_test_solvers", "table6_step_sizes"):
         assert (tmp_path / f"{name}.csv").stat().st_size > 50
