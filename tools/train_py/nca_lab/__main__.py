@@ -18,6 +18,7 @@ COMMANDS = {
     "migrate": "migrate",
     "training-summary": "training_summary",
     "stiffness": "stiffness",
+    "trajectories": "trajectories",
 }
 
 
