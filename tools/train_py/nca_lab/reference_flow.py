@@ -116,3 +116,22 @@ def gap_tests(gaps: list[dict]) -> list[dict]:
         xb = [by.get((t, b), math.nan) for t in textures]
         rows.append({"A (train)": a, "B (train)": b, "median gap A": float(np.nanmedian(xa)), "median gap B": float(np.nanmedian(xb)), **wilcoxon_pair(xa, xb)})
     return with_holm(rows)
+
+
+def reference_tables(rows: list[dict], trajectory_rows: list[dict] | None, settings: list[Setting], ladder: list[Setting]) -> dict[str, list[dict]]:
+    """The validation's tables from every evaluated row (fixed-step and adaptive, the settings'
+    among them): the ladder's agreement steps, the per-model validation table, each model's
+    discretisation gap against the chosen reference and the gap tests between training solvers."""
+    losses = {s.label: model_losses(rows, s) for s in ladder}
+    present = [s for s in ladder if losses[s.label]]
+    if len(present) < 2:
+        return {}
+    chosen, steps = choose_reference(losses, [s.label for s in present])
+    reference = next(s for s in present if s.label == chosen)
+    gaps = discretisation_gaps(rows, rows, reference)
+    return {
+        "reference_ladder": [{**s, "chosen": s["setting"] == chosen} for s in steps],
+        "reference_validation": validation_table(rows, [s for s in settings if any(s.matches(r) for r in rows)], trajectory_rows),
+        "discretisation_gap": gaps,
+        "discretisation_gap_tests": gap_tests(gaps),
+    }

@@ -18,7 +18,10 @@ from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_loss_vs_dt, texture_grid
+from .reference_flow import reference_tables
 from .study_primary import primary_tables
+from .trajectories import VALIDATION_LADDER, VALIDATION_SETTINGS, read_trajectories
+from .variance_components import variance_tables
 from .study_tables import (
     aggregate, aggregate_exact, all_textures, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
 )  # fmt: skip
@@ -123,11 +126,15 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
     return rows
 
 
-def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None, replicate_rows: list[dict] | None = None) -> dict[str, list[dict]]:
+def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None, replicate_rows: list[dict] | None = None,
+                 reference_rows: list[dict] | None = None, trajectory_rows: list[dict] | None = None) -> dict[str, list[dict]]:  # fmt: skip
     """Tables as Markdown (tables.md) and one CSV each, plus the figures. Rows of adaptive test
     solvers (the exact flow) add exact columns to Tables II and III and the exact_flow table.
     The pre-registered primary comparison (study_primary.py) leads; replicate_rows, the seed
-    replicates' evaluation, add its confirmatory test and enter no other table."""
+    replicates' evaluation, add its confirmatory test and the variance components
+    (variance_components.py) and enter no other table. reference_rows (the reference-flow
+    validation's further settings) and trajectory_rows (nca-trajectories) add the validation's
+    tables (reference_flow.py), made from every row given."""
     points, exact = aggregate(rows), aggregate_exact(rows)
     ax = axes(points)
     primary, primary_textures = primary_tables(rows, replicate_rows)
@@ -141,6 +148,10 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
     }
     if exact:
         tables["exact_flow"] = exact_flow_table(exact)
+    if replicate_rows:
+        tables.update(variance_tables(rows, replicate_rows))
+    if reference_rows or trajectory_rows:
+        tables.update(reference_tables(rows + (reference_rows or []), trajectory_rows, VALIDATION_SETTINGS, VALIDATION_LADDER))
     out.mkdir(parents=True, exist_ok=True)
     titles = {
         "primary": "The pre-registered primary comparison: RK4- vs Euler-trained under RK4 at dt 0.1 (median paired relative difference, 95% bootstrap CI, Wilcoxon)",
@@ -152,6 +163,13 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
         "table5_test_solvers": "Table V: test solvers compared (paired over textures, fixed training solver and dt)",
         "table6_step_sizes": "Table VI: step sizes compared (paired over textures, fixed train-test pair)",
         "exact_flow": "The exact flow: adaptive test solvers per training solver (convergence ratio, loss, the dt the controller settled on)",
+        "seed_spread": "Seed spread: per cell, the sd over training seeds of the models' losses (median and largest over the replicated textures), beside the run sd within a model",
+        "solver_vs_seed": "Training solvers against seed noise: B - A on the seeds' means, and |B - A| over the noise of a single-seed difference (sqrt(2) x seed sd)",
+        "variance_components": "Variance components of log loss (MixedLM, REML): texture, training seed, test run; the training solvers' fixed effects",
+        "reference_ladder": "The reference flow: each dopri5 tolerance against the next tighter one (models whose mean loss agrees within the run sd)",
+        "reference_validation": "The reference flow per model and setting: loss, steps accepted and rejected, state difference from the tightest setting",
+        "discretisation_gap": "The discretisation gap: each model's loss at its training point minus its loss under the chosen reference",
+        "discretisation_gap_tests": "The discretisation gap between training solvers (relative gap, paired over textures; Wilcoxon, Holm over the pairs)",
     }
     textures = all_textures(ax, exact)
     md = [f"# Study results\n\n{len(textures)} textures: {', '.join(textures)}.\n"
@@ -224,15 +242,20 @@ def _read_all(paths: list[Path], seen: set[tuple]) -> list[dict]:
     return rows
 
 
-def tables_from_results(results: str | Path | list[str | Path], out: Path, replicates: list[str | Path] | None = None) -> dict:
+def tables_from_results(results: str | Path | list[str | Path], out: Path, replicates: list[str | Path] | None = None,
+                        reference: list[str | Path] | None = None, trajectories: str | Path | None = None) -> dict:  # fmt: skip
     """The tables of one or more nca-eval outputs together (e.g. the fixed-step points and, from a
     second run, the exact flow); replicates: the seed replicates' nca-eval outputs, for the
-    primary comparison's confirmatory test (docs/results/README.md, "Pre-registration")."""
+    primary comparison's confirmatory test (docs/results/README.md, "Pre-registration") and the
+    variance components; reference: the reference-flow validation's further nca-eval outputs;
+    trajectories: its nca-trajectories output (a folder or its trajectories.csv)."""
     paths = [Path(r) for r in (results if isinstance(results, list) else [results])]
     seen: set[tuple] = set()
     rows = _read_all(paths, seen)
     replicate_rows = _read_all([Path(r) for r in replicates], seen) if replicates else None
+    reference_rows = _read_all([Path(r) for r in reference], seen) if reference else None
+    trajectory_rows = read_trajectories(Path(trajectories)) if trajectories else None
     images = [p / "images" if p.is_dir() else p.parent / "images" for p in paths]
-    return write_tables(rows, out, images, replicate_rows)
+    return write_tables(rows, out, images, replicate_rows, reference_rows, trajectory_rows)
 
 

@@ -11,8 +11,10 @@ SEPARATED (a tenth) of that RMS: past it the two integrations no longer follow o
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
@@ -106,6 +108,22 @@ VALIDATION_SETTINGS = [
     Setting("bs3", rtol=1e-4, atol=1e-7), Setting("rk4", dt=0.1), Setting("rk4", dt=0.05),
 ]  # fmt: skip
 VALIDATION_REFERENCE = Setting("dopri5", rtol=1e-5, atol=1e-8)
+# The ladder the reference is chosen from, loosest first (reference_flow.choose_reference).
+VALIDATION_LADDER = VALIDATION_SETTINGS[:3]
+TRAJECTORY_COLUMNS = ["model", "texture", "train_solver", "setting", "t", "rms_diff", "ref_rms"]
+
+
+def read_trajectories(path: Path) -> list[dict]:
+    """nca-trajectories' rows from its output folder or its trajectories.csv."""
+    p = path / "trajectories.csv" if path.is_dir() else path
+    try:
+        with open(p, newline="") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames != TRAJECTORY_COLUMNS:
+                raise ValueError(f"{p} is not an nca-trajectories file: its columns are {reader.fieldnames}")
+            return [{**r, "t": float(r["t"]), "rms_diff": float(r["rms_diff"]), "ref_rms": float(r["ref_rms"])} for r in reader]
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no trajectories at {p}; run nca-trajectories first") from None
 
 
 def parse_setting(text: str) -> Setting:

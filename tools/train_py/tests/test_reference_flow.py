@@ -92,7 +92,7 @@ def test_trajectories_converge_as_the_integrators_are_refined():
     RK4 at dt 0.5 does, by about RK4's order (2^4 per halving; 10^4 here, allowing for rounding),
     and dopri5's own error shrinks with its tolerance."""
     model = active_model(seed=3, scale=0.2)
-    ref = Setting("dopri5", rtol=1e-7, atol=1e-9)
+    ref = Setting("dopri5", rtol=1e-6, atol=1e-9)
     rows = compare_to_reference(model, [Setting("rk4", dt=0.5), Setting("rk4", dt=0.05), LOOSE, MID], ref, seed=7, runs=2, size=16, until=4.0)
     final = {r["setting"]: r["rms_diff"] for r in rows if r["t"] == 4.0}
     assert final["rk4 dt=0.5"] > 100 * final["rk4 dt=0.05"]

@@ -105,3 +105,22 @@ def test_smoke_pipeline_end_to_end(textures_dir, tmp_path):
 def test_unknown_preset(textures_dir, tmp_path):
     with pytest.raises(ValueError, match="unknown preset"):
         run_study("huge", textures_dir, tmp_path)
+
+
+def test_replicates_and_the_reference_ladder_add_their_tables(tmp_path):
+    rows = synthetic_rows()
+    replicates = [{**r, "model": r["model"] + "-seed1", "score": r["score"] and r["score"] + 0.01} for r in rows if r["texture"] in ("t0", "t1", "t2")]
+    ladder = []
+    for r in rows:
+        if r["test_solver"] == "rk4" and r["dt"] == 1.0 and r["score"] is not None:
+            for rtol, shift in ((1e-3, 0.05), (1e-4, 0.0), (1e-5, 0.0)):
+                ladder.append({**r, "test_solver": "dopri5", "dt": None, "rtol": rtol, "atol": rtol * 1e-3, "score": r["score"] + shift,
+                               "rejected_steps": 1, "dt_median": 0.5, "dt_min": 0.1, "dt_max": 1.0})  # fmt: skip
+    tables = write_tables(rows, tmp_path, replicate_rows=replicates, reference_rows=ladder)
+    assert [r["data"] for r in tables["primary"]][1] == "seed replicates (confirmatory)"
+    assert {r["test"] for r in tables["variance_components"]} == {"euler", "rk4"}
+    chosen = [r["setting"] for r in tables["reference_ladder"] if r["chosen"]]
+    assert chosen == ["dopri5 rtol=0.0001"], "1e-3 sits 0.05 off, far outside the runs' spread of 0.01"
+    assert len(tables["discretisation_gap"]) == 16 - 2  # the two models whose runs diverged under RK4 at dt 1 have no reference rows
+    for name in ("primary", "seed_spread", "solver_vs_seed", "variance_components", "reference_ladder", "reference_validation", "discretisation_gap_tests"):
+        assert (tmp_path / f"{name}.csv").stat().st_size > 50

@@ -28,6 +28,9 @@ def parser() -> argparse.ArgumentParser:
                    help="skip training and evaluation: make the tables from these nca-eval outputs (merged, e.g. fixed-step and exact-flow runs)")
     p.add_argument("--replicates", nargs="+", default=None, metavar="EVAL_OUT",
                    help="with --from-eval: the seed replicates' nca-eval outputs, for the primary comparison's confirmatory test (they enter no other table)")
+    p.add_argument("--reference", nargs="+", default=None, metavar="EVAL_OUT",
+                   help="with --from-eval: the reference-flow validation's further nca-eval outputs (dopri5 at 1e-4 and 1e-5, bs3, rk4 at dt 0.05)")
+    p.add_argument("--trajectories", default=None, metavar="DIR", help="with --from-eval: nca-trajectories' output, for the reference-flow validation")
     p.add_argument("--models", nargs="+", default=None, help="skip training: evaluate these models (folders, model.json, checkpoints, imports) and make the tables")
     p.add_argument("--train-solver", default=None, help="with --models: training solver of imported checkpoints")
     p.add_argument("--solver-pattern", default=None, help="with --models: imports' training solver from their file names, e.g. '{solver}_{index}'")
@@ -60,10 +63,10 @@ def _main() -> None:
     }
     template = replace(template, **{k: v for k, v in solver_flags.items() if v is not None})
     check_solver_settings(template)  # before any training
-    if args.replicates and not args.from_eval:
-        raise ValueError("--replicates goes with --from-eval (the first training runs' results)")
+    if (args.replicates or args.reference or args.trajectories) and not args.from_eval:
+        raise ValueError("--replicates, --reference and --trajectories go with --from-eval (the first training runs' results)")
     if args.from_eval:
-        tables_from_results(args.from_eval, out, args.replicates)
+        tables_from_results(args.from_eval, out, args.replicates, args.reference, args.trajectories)
     elif args.models:
         ecfg = replace(
             template, textures_dir=args.textures_dir, progress=not args.no_progress, train_solver=args.train_solver,

@@ -16,10 +16,9 @@ from ..atomic_file import write_atomic
 from ..checkpoint_import import load_any_model
 from ..evaluate import model_label, weights_digest
 from ..threads import configure_threads
-from ..trajectories import VALIDATION_REFERENCE, VALIDATION_SETTINGS, compare_to_reference, parse_setting
+from ..trajectories import TRAJECTORY_COLUMNS, VALIDATION_REFERENCE, VALIDATION_SETTINGS, compare_to_reference, parse_setting
 from .common import Parser, check_output_dir, run_cli
 
-COLUMNS = ["model", "texture", "train_solver", "setting", "t", "rms_diff", "ref_rms"]
 
 
 def _main() -> None:
@@ -59,7 +58,7 @@ def _main() -> None:
         texture = Path(meta.get("texture") or label).stem
         rows += [{"model": label, "texture": texture, "train_solver": meta.get("solver"), **r} for r in cached["rows"]]
     with open(out / "trajectories.csv.tmp", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=TRAJECTORY_COLUMNS)
         w.writeheader()
         w.writerows(rows)
     (out / "trajectories.csv.tmp").replace(out / "trajectories.csv")
