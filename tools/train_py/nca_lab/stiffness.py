@@ -240,39 +240,64 @@ def row_eigenvalues(row: dict) -> np.ndarray:
     return np.concatenate([_parse_pairs(row["eigenvalues_lm"]), _parse_pairs(row["eigenvalues_li"])])
 
 
-def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0, columns: int = 3) -> None:
-    """One panel per model: dt times the eigenvalues found, over the stability regions
-    (|R(z)| <= 1) of Euler, Heun and RK4. A point outside a solver's region is a mode that
-    solver amplifies at this dt. Rows may come from run_stiffness or from stiffness.csv."""
+def real_axis_limit(solver: str) -> float:
+    """Where the solver's stability region ends on the negative real axis (-2 for Euler and Heun,
+    about -2.785 for RK4): the largest |z| with |R(-|z|)| <= 1 all the way from 0."""
+    z = -np.linspace(0, 4, 40001)
+    bad = np.nonzero(amplification(get_tableau(solver), z) > 1 + 1e-12)[0]
+    return float(z[bad[0] - 1]) if bad.size else float(z[-1])
+
+
+def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0) -> None:
+    """One panel per training solver: dt times the eigenvalues found of each of its models (a
+    colour and marker per model), over the stability regions (|R(z)| <= 1, shaded, their
+    boundaries drawn) of Euler, Heun and RK4. A point outside a solver's region is a mode that
+    solver amplifies at this dt. Dotted verticals mark where the regions end on the real axis
+    (Euler and Heun at -2, RK4 at -2.785): a real mode left of -2 is amplified by Euler and,
+    slightly more, by Heun. Rows may come from run_stiffness or from stiffness.csv."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    lams = [row_eigenvalues(r) * dt for r in rows]
-    reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams])
-    x, y = np.meshgrid(np.linspace(-reach, 0.6, 400), np.linspace(-reach, reach, 400))
+    order = [s for s in ("euler", "heun", "rk4") if any(r["train_solver"] == s for r in rows)]
+    order += sorted({r["train_solver"] for r in rows} - set(order))
+    lams = {r["model"]: row_eigenvalues(r) * dt for r in rows}
+    reach = max([3.2] + [float(np.abs(z).max()) * 1.1 for z in lams.values() if z.size])
+    x, y = np.meshgrid(np.linspace(-reach, 0.6, 500), np.linspace(-reach, reach, 500))
     styles = {"euler": "tab:red", "heun": "tab:orange", "rk4": "tab:blue"}
-    regions = {name: amplification(get_tableau(name), x + 1j * y) for name in styles}  # the same in every panel
-    n_rows = math.ceil(len(rows) / columns)
-    fig, grid = plt.subplots(n_rows, min(columns, len(rows)), figsize=(3.2 * min(columns, len(rows)), 3.2 * n_rows), squeeze=False)
-    for i, (panel, r, z) in enumerate(zip(grid.flat, rows, lams)):
+    regions = {name: amplification(get_tableau(name), x + 1j * y) for name in styles}
+    names = sorted({r["model"].split("-")[0] for r in rows})
+    colors = {n: plt.get_cmap("tab10")(i % 10) for i, n in enumerate(names)}
+    markers = {n: "os^DvP*X"[i % 8] for i, n in enumerate(names)}
+    fig, panels = plt.subplots(1, len(order), figsize=(4.3 * len(order), 5.3), squeeze=False)
+    for i, (panel, solver) in enumerate(zip(panels[0], order)):
         for name, color in styles.items():
-            panel.contour(x, y, regions[name], levels=[1.0], colors=color, linewidths=1)
-            panel.plot([], [], color=color, label=name)  # contour sets carry no legend entry
-        panel.plot(z.real, z.imag, "k.", ms=4)
-        panel.axhline(0, color="0.8", lw=0.5)
-        panel.axvline(0, color="0.8", lw=0.5)
-        panel.set_title(f"{r['model']} ({r['train_solver']}-trained)", fontsize=8)
-        panel.set_xlabel(f"Re(dt lam), dt = {dt:g}", fontsize=7)
-        if i % columns == 0:
-            panel.set_ylabel("Im(dt lam)", fontsize=7)
+            panel.contourf(x, y, regions[name], levels=[0, 1.0], colors=[color], alpha=0.07)
+            panel.contour(x, y, regions[name], levels=[1.0], colors=color, linewidths=1.6)
+            panel.plot([], [], color=color, lw=1.6, label=f"{name}: |R| = 1")  # contour sets carry no legend entry
+            panel.axvline(real_axis_limit(name) * 1.0, color=color, lw=0.8, ls=":")
+        for r in rows:
+            if r["train_solver"] != solver:
+                continue
+            z, tex = lams[r["model"]], r["model"].split("-")[0]
+            panel.scatter(z.real, z.imag, s=34, marker=markers[tex], color=colors[tex], edgecolors="black", linewidths=0.4, zorder=3)
+        panel.axhline(0, color="0.6", lw=0.5)
+        panel.axvline(0, color="0.6", lw=0.5)
+        panel.set_title(f"{solver}-trained fields: dt lam at dt = {dt:g}", fontsize=11)
+        panel.set_xlabel("Re(dt lam)")
+        panel.set_ylabel("Im(dt lam)")
+        panel.set_xlim(-reach, 0.6)
+        panel.set_ylim(-reach, reach)
         panel.set_aspect("equal")
-    grid.flat[0].legend(fontsize=6, loc="upper left", title="|R| = 1", title_fontsize=6)
-    for panel in list(grid.flat)[len(rows):]:
-        panel.axis("off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+        if i == 0:
+            panel.legend(fontsize=7, loc="upper left", framealpha=0.9)
+    handles = [plt.Line2D([], [], ls="", marker=markers[n], color=colors[n], markeredgecolor="black", markeredgewidth=0.4, ms=7) for n in names]
+    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 8), fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.045))
+    fig.text(0.5, 0.01, "Dotted: where each region ends on the real axis (Euler and Heun -2, RK4 -2.785). "
+             "A mode outside a solver's boundary grows under one step of it.", ha="center", fontsize=8)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 

@@ -74,6 +74,30 @@ def summary(points: list[dict]) -> dict:
     }
 
 
+ORDER = {"euler": 0, "heun": 1, "rk4": 2}
+
+
+def _confusion_row(points: list[dict], **labels) -> dict:
+    def count(amplified: bool, diverged: bool) -> int:
+        return sum((p["largest_R"] > 1.0) == amplified and bool(p["diverged_runs"]) == diverged for p in points)
+
+    return {**labels, "amplified, diverged": count(True, True), "amplified, lived": count(True, False),
+            "not amplified, diverged": count(False, True), "not amplified, lived": count(False, False)}  # fmt: skip
+
+
+def confusion(points: list[dict]) -> list[dict]:
+    """Amplified (largest |R| > 1) or not against diverged (any run) or not, per test solver and
+    dt; then the same over the points where a model trained with a higher-order solver is tested
+    under a cruder one (a lower order than its training solver's) at dt >= 0.5, where Table II's
+    signature lives."""
+    keys = sorted({(p["test_solver"], p["dt"]) for p in points}, key=lambda k: (ORDER.get(k[0], 9), -k[1]))
+    rows = [_confusion_row([p for p in points if (p["test_solver"], p["dt"]) == k], test=k[0], dt=k[1]) for k in keys]
+    cruder = [p for p in points if ORDER.get(p["test_solver"], 9) < ORDER.get(p["train_solver"], -1) and p["dt"] >= 0.5]
+    rows.append(_confusion_row(cruder, test="cruder than the training solver", dt="1 and 0.5"))
+    rows.append(_confusion_row(points, test="all", dt="all"))
+    return rows
+
+
 def markdown(points: list[dict]) -> str:
     s = summary(points)
     lines = [
@@ -90,6 +114,9 @@ def markdown(points: list[dict]) -> str:
     if s["diverged_R_range"]:
         lo, hi = s["diverged_R_range"]
         lines[-1] += f" The diverged points' largest |R|: {lo:.3f} to {hi:.3f}."
+    lines += ["", "Amplified (largest |R| > 1) or not, against diverged (any run) or not:", "",
+              "| test solver | dt | amplified, diverged | amplified, lived | not amplified, diverged | not amplified, lived |", "|---|---|---:|---:|---:|---:|"]
+    lines += [f"| {c['test']} | {c['dt']} | {c['amplified, diverged']} | {c['amplified, lived']} | {c['not amplified, diverged']} | {c['not amplified, lived']} |" for c in confusion(points)]
     lines += [
         "",
         "| model | training solver | test solver | dt | largest abs(R) | diverged runs | loss |",

@@ -17,7 +17,7 @@ from .evaluate import EvalConfig, check_config, check_solver_settings, read_resu
 from .device import resolve_device
 from .executor import run_jobs
 from .jobs import EvalJob, TrainJob
-from .study_plots import plot_loss_vs_dt, texture_grid
+from .study_plots import plot_effect_sizes, plot_loss_vs_dt, texture_grid
 from .reference_flow import reference_tables
 from .study_primary import primary_tables
 from .trajectories import VALIDATION_LADDER, VALIDATION_SETTINGS, read_trajectories
@@ -126,6 +126,22 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
     return rows
 
 
+def divergence_notes(rows: list[dict]) -> dict[tuple, str]:
+    """(model, test solver, dt) -> "diverged k/n, t = a-b (step s)" for every point with a diverged run."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["model"], r["test_solver"], r["dt"]), []).append(r)
+    notes = {}
+    for (model, solver, dt), rs in groups.items():
+        times = sorted(float(r["diverged_time"]) for r in rs if r["diverged"] and r.get("diverged_time") is not None)
+        if not any(r["diverged"] for r in rs):
+            continue
+        when = "" if not times else f"\nt = {times[0]:g}" + (f"-{times[-1]:g}" if times[-1] != times[0] else "")
+        step = f" (step {round(times[0] / dt)})" if times and dt else ""
+        notes[(model, solver, dt)] = f"diverged {sum(r['diverged'] for r in rs)}/{len(rs)}{when}{step}"
+    return notes
+
+
 def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | None = None, replicate_rows: list[dict] | None = None,
                  reference_rows: list[dict] | None = None, trajectory_rows: list[dict] | None = None) -> dict[str, list[dict]]:  # fmt: skip
     """Tables as Markdown (tables.md) and one CSV each, plus the figures. Rows of adaptive test
@@ -190,10 +206,11 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
     (out / "tables.md").write_text("\n".join(md))
     if points:
         plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
+        plot_effect_sizes(points, ax, out / "effect_sizes.png")
     images_dirs = [d for d in ([images_dir] if isinstance(images_dir, Path) else images_dir or []) if d.exists()]
     if images_dirs:
         models = sorted({r["model"] for r in rows})
-        texture_grid(images_dirs, models, ax.test, ax.dts, out / "textures.png", list(dict.fromkeys(k[0] for k in exact_keys(exact))))
+        texture_grid(images_dirs, models, ax.test, ax.dts, out / "textures.png", list(dict.fromkeys(k[0] for k in exact_keys(exact))), divergence_notes(rows))
     return tables
 
 

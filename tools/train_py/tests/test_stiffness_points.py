@@ -5,7 +5,7 @@ import pytest
 from nca_lab.evaluate import write_results
 from nca_lab.model_format import export_model_folder
 from nca_lab.stiffness import StiffnessConfig, run_stiffness
-from nca_lab.stiffness_points import largest_amplification, point_rows, summary
+from nca_lab.stiffness_points import confusion, largest_amplification, point_rows, summary
 from conftest import active_model
 
 # Euler's |1 + dt lam|: 1 at dt 1 and 0 at dt 0.5 for lam = -2; |0.5 + 1.5i| = 1.581 for the
@@ -60,3 +60,16 @@ def test_an_evaluation_of_other_models_is_refused(tmp_path):
     with pytest.raises(ValueError, match="holds none of these models"):
         run_stiffness(cfg)
     assert not (tmp_path / "out").exists(), "refused before any work"
+
+
+def test_confusion_counts_amplified_and_diverged_points_per_test_point_and_for_the_cruder_solvers():
+    def p(train, test, dt, r, diverged):
+        return {"train_solver": train, "test_solver": test, "dt": dt, "largest_R": r, "diverged_runs": diverged}
+
+    points = [p("rk4", "euler", 1.0, 1.5, 4), p("heun", "euler", 1.0, 1.2, 0), p("euler", "euler", 1.0, 1.3, 0),
+              p("rk4", "heun", 0.5, 0.9, 1), p("rk4", "euler", 0.1, 0.8, 0), p("euler", "rk4", 1.0, 0.5, 0)]  # fmt: skip
+    rows = {(r["test"], r["dt"]): r for r in confusion(points)}
+    assert rows[("euler", 1.0)] == {"test": "euler", "dt": 1.0, "amplified, diverged": 1, "amplified, lived": 2, "not amplified, diverged": 0, "not amplified, lived": 0}
+    cruder = rows[("cruder than the training solver", "1 and 0.5")]  # not the Euler-trained one, not dt 0.1, not a finer test solver
+    assert (cruder["amplified, diverged"], cruder["amplified, lived"], cruder["not amplified, diverged"], cruder["not amplified, lived"]) == (1, 1, 1, 0)
+    assert sum(v for k, v in rows[("all", "all")].items() if k not in ("test", "dt")) == len(points)
