@@ -50,7 +50,16 @@ echo "study-zoo: $((${#models[@]} / 3)) textures"
 "$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EXACT_DIR" \
   --solvers dopri5 --rtol 1e-3 --atol 1e-6 --horizon 1000 --window 300 --runs "$RUNS" \
   --size "$GRID" --seed 7 --no-progress
-"$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" --out "$OUT"
+# What scripts/study-queue.sh has finished: the seed replicates' evaluation (the primary
+# comparison's confirmatory test, the variance components) and the reference-flow validation.
+extra=()
+cache=training/zoo/study-cache
+[[ -f $cache/eval-replicates/results.json ]] && extra+=(--replicates "$cache/eval-replicates")
+references=()
+for d in "$cache"/reference/*/; do [[ -f $d/results.json ]] && references+=("$d"); done
+((${#references[@]})) && extra+=(--reference "${references[@]}")
+[[ -f $cache/trajectories/trajectories.csv ]] && extra+=(--trajectories "$cache/trajectories")
+"$bin/nca-study" --from-eval "$EVAL_DIR" "$EXACT_DIR" "${extra[@]}" --out "$OUT"
 "$bin/nca-training-summary" "${models[@]}" --out "$OUT"
 "$bin/nca-stiffness" "${models[@]}" --out "$OUT" --size "$GRID" --seed 7 --cache "$STIFFNESS_DIR" \
   --against "$EVAL_DIR"
