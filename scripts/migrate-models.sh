@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 py=tools/train_py/.venv/bin/python
 [ -x "$py" ] || py=python3
 if [ "$#" -eq 0 ]; then
-  set -- public/models/*/ tests/fixtures/golden*/ tests/e2e/fixtures/models/*/
+  set -- public/models/*/ public/models/replicates/*/ tests/fixtures/golden*/ tests/e2e/fixtures/models/*/
 fi
 folders=()
 for f in "$@"; do

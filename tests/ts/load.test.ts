@@ -28,7 +28,7 @@ function modelFolders(): string[] {
           .filter((d) => existsSync(join(ROOT, dir, d, 'model.json')))
           .map((d) => `${dir}/${d}`)
       : [];
-  return [...under('public/models'), ...under('tests/fixtures'), ...under('tests/e2e/fixtures/models')];
+  return [...under('public/models'), ...under('public/models/replicates'), ...under('tests/fixtures'), ...under('tests/e2e/fixtures/models')];
 }
 
 describe('loadModel', () => {

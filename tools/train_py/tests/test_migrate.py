@@ -152,6 +152,7 @@ def test_every_model_folder_in_the_repository_is_migrated():
     """Each folder's field.onnx is exactly the current graph of its model.json's weights (run
     scripts/migrate-models.sh on a folder exported by an older nca-export)."""
     folders = [p.parent for p in (REPO / "public" / "models").glob("*/model.json")]
+    folders += [p.parent for p in (REPO / "public" / "models" / "replicates").glob("*/model.json")]
     folders += [p.parent for p in (REPO / "tests").glob("**/model.json")]
     assert len(folders) >= 5
     for folder in folders:

@@ -88,6 +88,7 @@ def test_the_reader_checks_the_digests_form(files, match):
 
 def test_every_model_folder_in_the_repository_carries_its_current_digest():
     folders = [p.parent for p in (REPO / "public" / "models").glob("*/model.json")]
+    folders += [p.parent for p in (REPO / "public" / "models" / "replicates").glob("*/model.json")]
     folders += [p.parent for p in (REPO / "tests").glob("**/model.json")]
     assert len(folders) >= 5
     for folder in folders:
