@@ -1,7 +1,7 @@
 import * as ortWebgpu from 'onnxruntime-web/webgpu';
 import { adapterName } from '../src/gpu/device.js';
-import { parseModelText } from '../src/model.js';
-import { TABLEAUX } from '../src/tableaux.js';
+import { parseModelText } from '../src/model/model.js';
+import { TABLEAUX } from '../src/solvers/tableaux.js';
 import { budgetFor, type Row, SIZES, SOLVERS } from './measure.js';
 import { ortEvalsPerSecond } from './ort-field-bench.js';
 import { benchWgslEngine } from './our-engines.js';

@@ -1,6 +1,6 @@
-import type { NcaEngine } from '../src/engine.js';
-import type { NcaModel } from '../src/model.js';
-import type { SolverName } from '../src/tableaux.js';
+import type { NcaEngine } from '../src/engine/engine.js';
+import type { NcaModel } from '../src/model/model.js';
+import type { SolverName } from '../src/solvers/tableaux.js';
 
 // The CPU engine configurations `npm run bench` compares, interleaved (measure.ts):
 // today's engine with one and with two wasm threads, and the engine as it was before

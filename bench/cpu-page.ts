@@ -1,5 +1,5 @@
-import { parseModelText } from '../src/model.js';
-import type { SolverName } from '../src/tableaux.js';
+import { parseModelText } from '../src/model/model.js';
+import type { SolverName } from '../src/solvers/tableaux.js';
 import { EngineSlicer, isCpuConfig } from './cpu-configs.js';
 
 // One CPU engine configuration per page (cpu-page.html?config=...), so each has its own

@@ -2,7 +2,7 @@ import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { create, globals } from 'webgpu';
 import { adapterName } from '../src/gpu/device.js';
-import { parseModelText } from '../src/model.js';
+import { parseModelText } from '../src/model/model.js';
 import { interleave, type Row, sliceMsFor } from './measure.js';
 import { benchWgslEngine, inProcessRunner } from './our-engines.js';
 

@@ -1,6 +1,6 @@
 import type * as Ort from 'onnxruntime-web';
-import type { NcaModel } from '../src/model.js';
-import { seededState } from '../src/noise.js';
+import { seededState } from '../src/engine/noise.js';
+import type { NcaModel } from '../src/model/model.js';
 
 // onnxruntime-web on the exported field.onnx, timed per field evaluation with each
 // output fed back as the next input (on the GPU for the webgpu backend, so no copies).

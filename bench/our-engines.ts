@@ -1,6 +1,6 @@
 import { GpuEngine } from '../src/gpu/gpu-engine.js';
-import type { NcaModel } from '../src/model.js';
-import type { SolverName } from '../src/tableaux.js';
+import type { NcaModel } from '../src/model/model.js';
+import type { SolverName } from '../src/solvers/tableaux.js';
 import { CPU_CONFIG_ROWS, type CpuConfig, EngineSlicer } from './cpu-configs.js';
 import { budgetFor, type Row, SIZES, type SliceRunner, SOLVERS, stepsPerSecond } from './measure.js';
 

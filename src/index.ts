@@ -1,6 +1,18 @@
-// Public entry point of the runtime.
+// The runtime's public API: what a page needs to load a model, run it on an engine and host
+// that engine (docs/typescript-runtime.md). The apps in apps/ use nothing else
+// (tests/ts/source-layout.test.ts); everything not exported here is internal and may change.
 
-export { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from './alignment.js';
+export { CpuEngine } from './cpu/cpu-engine.js';
+export { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from './engine/alignment.js';
+export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine/engine.js';
+export { DEFAULT_DIVERGENCE_BOUND } from './engine/engine.js';
+export { defaultSolver } from './engine/engine-core.js';
+export { pcg, seededState, seededValue } from './engine/noise.js';
+export type { ScalarOrMap } from './engine/params.js';
+export { stateToRgba } from './engine/render-rgba.js';
+export * from './errors.js';
+export { acquireDevice } from './gpu/device.js';
+export { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
 export {
   BACKEND_PREFERENCES,
   type BackendChoice,
@@ -10,22 +22,14 @@ export {
   forgetFailedProbe,
   isBackendPreference,
   leaseSharedDevice,
-} from './backend.js';
-export { type AdaptiveStats, CONTROLLER, DEFAULT_TOLERANCE, type Tolerance } from './controller.js';
-export { CpuEngine } from './cpu/cpu-engine.js';
-export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine.js';
-export { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
-export * from './errors.js';
-export { type AnyEngine, type CreateEngineOptions, createEngine } from './factory.js';
-export { acquireDevice } from './gpu/device.js';
-export { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
-export { type LoadedModel, loadModel, ModelFetchError } from './load.js';
-export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model.js';
-export { pcg, seededState } from './noise.js';
-export { type EmbeddedPair, ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIR_NAMES, PAIRS, type PairName } from './pairs.js';
-export type { ScalarOrMap } from './params.js';
-export { type Recovered, recreateEngine } from './recover.js';
-export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './recovery-policy.js';
-export { stateToRgba } from './render-rgba.js';
-export { type AdaptivePlan, planPair, planStep, runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from './solver.js';
-export { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX, type Tableau } from './tableaux.js';
+} from './host/backend.js';
+export { type AnyEngine, type CreateEngineOptions, createEngine } from './host/factory.js';
+export { type Recovered, recreateEngine } from './host/recover.js';
+export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './host/recovery-policy.js';
+export { type Fetch, fetchCapped } from './model/fetch-capped.js';
+export { resolveFileRef } from './model/file-ref.js';
+export { type LoadedModel, loadModel, ModelFetchError } from './model/load.js';
+export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model/model.js';
+export { type AdaptiveStats, CONTROLLER, DEFAULT_TOLERANCE, type Tolerance } from './solvers/controller.js';
+export { type EmbeddedPair, ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIR_NAMES, PAIRS, type PairName } from './solvers/pairs.js';
+export { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX, type Tableau } from './solvers/tableaux.js';

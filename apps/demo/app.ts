@@ -1,13 +1,5 @@
-import { perceptionAngles } from '../../src/alignment.js';
-import type { BackendChoice } from '../../src/backend.js';
-import type { RenderView } from '../../src/engine.js';
-import { defaultSolver } from '../../src/engine-core.js';
-import { DeviceLostError } from '../../src/errors.js';
-import type { AnyEngine } from '../../src/factory.js';
-import type { LoadedModel } from '../../src/load.js';
-import { type EngineSolver, isPairName } from '../../src/pairs.js';
-import type { ScalarOrMap } from '../../src/params.js';
-import { LossBudget } from '../../src/recovery-policy.js';
+import type { AnyEngine, BackendChoice, LoadedModel, RenderView, ScalarOrMap } from '../../src/index.js';
+import { DeviceLostError, defaultSolver, type EngineSolver, isPairName, LossBudget, perceptionAngles } from '../../src/index.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
 import { createRecorderState, type RecorderState } from './recording-state.js';
@@ -40,7 +32,7 @@ export interface Panel {
 
 /** Recovery after a GPU device loss (apps/demo/recovery.ts). */
 export interface RecoveryState {
-  /** How many losses may still get WebGPU back (src/recovery-policy.ts). */
+  /** How many losses may still get WebGPU back (src/host/recovery-policy.ts). */
   readonly budget: LossBudget;
   /** A recovery is queued and has not started: further losses join it. */
   queued: boolean;
@@ -145,7 +137,7 @@ export function dtOf(app: DemoApp, i: number): number {
 
 /**
  * The perception angle of a width x height panel for the page's rotation and alignment
- * (src/alignment.ts): one number for 'cartesian', else a map, since polar and bipolar fields
+ * (src/engine/alignment.ts): one number for 'cartesian', else a map, since polar and bipolar fields
  * depend on the grid. Both panels take it; a panel's engine is built and set with it.
  */
 export function angleOf(app: DemoApp, width: number, height: number): ScalarOrMap {

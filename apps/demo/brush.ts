@@ -1,4 +1,4 @@
-import { pcg, seededValue } from '../../src/noise.js';
+import { pcg, seededValue } from '../../src/index.js';
 import { type DemoApp, enqueue } from './app.js';
 import { render } from './view.js';
 

@@ -1,5 +1,4 @@
-import { ALIGNMENTS, type Alignment, isAlignment } from '../../src/alignment.js';
-import { ENGINE_SOLVERS, type EngineSolver } from '../../src/pairs.js';
+import { ALIGNMENTS, type Alignment, ENGINE_SOLVERS, type EngineSolver, isAlignment } from '../../src/index.js';
 import { angleOf, type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
 import { rebuild, resetAll, stepAll } from './panels.js';
 import { saveSnapshot } from './snapshot.js';

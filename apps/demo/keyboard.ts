@@ -1,4 +1,4 @@
-import { ENGINE_SOLVERS } from '../../src/pairs.js';
+import { ENGINE_SOLVERS } from '../../src/index.js';
 import { type DemoApp, enqueue } from './app.js';
 import { setDt, setSolver, setZoom, singleStep, togglePlay } from './controls.js';
 import { saveSnapshot } from './snapshot.js';

@@ -1,13 +1,9 @@
-import { FileTooLargeError, ModelFetchError, NcaError } from '../../src/errors.js';
-import { type Fetch, fetchCapped } from '../../src/fetch-capped.js';
-import { resolveFileRef } from '../../src/file-ref.js';
-import { MODEL_LIMITS } from '../../src/model.js';
-import { isSolverName, type SolverName } from '../../src/tableaux.js';
+import { type Fetch, FileTooLargeError, fetchCapped, isSolverName, MODEL_LIMITS, ModelFetchError, NcaError, resolveFileRef, type SolverName } from '../../src/index.js';
 
 // public/models/manifest.json (docs/model-format.md): the models the demo offers. Older
 // manifests without "group", "image_size" or "noise_level" still load: the group is then
 // derived from what the entry does have. The manifest must be on the page's origin, and its
-// paths name files inside its folder (src/file-ref.ts), so no link to the demo makes it
+// paths name files inside its folder (src/model/file-ref.ts), so no link to the demo makes it
 // fetch and run a model from another site.
 
 export interface ManifestEntry {

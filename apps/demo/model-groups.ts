@@ -1,4 +1,4 @@
-import { SOLVER_NAMES, type SolverName } from '../../src/tableaux.js';
+import { SOLVER_NAMES, type SolverName } from '../../src/index.js';
 import { type ManifestEntry, textureStem } from './manifest.js';
 
 // The picker's cards: one per manifest group (a texture at one size and noise level), its

@@ -1,5 +1,4 @@
-import type { DeviceLostEvent, EngineOptions } from '../../src/engine.js';
-import type { AnyEngine } from '../../src/factory.js';
+import type { AnyEngine, DeviceLostEvent, EngineOptions } from '../../src/index.js';
 import { angleOf, type DemoApp, dtOf, type Panel, reportError, solverOf } from './app.js';
 import { attachBrush } from './brush.js';
 import { showPanels } from './view.js';

@@ -1,9 +1,5 @@
-import { chooseBackend, forgetFailedProbe } from '../../src/backend.js';
-import { CpuEngine } from '../../src/cpu/cpu-engine.js';
-import type { DeviceLostEvent } from '../../src/engine.js';
-import { createEngine } from '../../src/factory.js';
-import { loadModel } from '../../src/load.js';
-import type { Recovered } from '../../src/recover.js';
+import type { DeviceLostEvent, Recovered } from '../../src/index.js';
+import { CpuEngine, chooseBackend, createEngine, forgetFailedProbe, loadModel } from '../../src/index.js';
 import { current, type DemoApp, enqueue, fill, type Panel, setStatus } from './app.js';
 import type { ManifestEntry } from './manifest.js';
 import { destroyPanels, engineOptions, mountPanel, type PanelHandlers } from './panel.js';

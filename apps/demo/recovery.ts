@@ -1,12 +1,11 @@
-import type { DeviceLostEvent } from '../../src/engine.js';
-import { type Recovered, recreateEngine } from '../../src/recover.js';
-import type { RecoveryPlan } from '../../src/recovery-policy.js';
+import type { DeviceLostEvent, RecoveryPlan } from '../../src/index.js';
+import { type Recovered, recreateEngine } from '../../src/index.js';
 import { type DemoApp, type Panel, panelSteps, setStatus } from './app.js';
 import { engineOptions } from './panel.js';
 
 // After a GPU device loss: the page says so once, stops stepping the lost panels, and a
 // queued recovery (panels.ts) gives each lost panel a new engine (a fresh WebGPU device, or
-// the CPU engine when none can be had: src/recover.ts) with the same settings and its last
+// the CPU engine when none can be had: src/host/recover.ts) with the same settings and its last
 // checkpoint, a state read back every few seconds while it changes.
 
 /** How often a WebGPU panel's state is read back while it changes (a read stalls the GPU's queue briefly). */

@@ -1,7 +1,15 @@
-import { ALIGNMENTS, type Alignment, isAlignment } from '../../src/alignment.js';
-import { BACKEND_PREFERENCES, type BackendPreference, isBackendPreference } from '../../src/backend.js';
-import { DEFAULT_TOLERANCE } from '../../src/controller.js';
-import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver } from '../../src/pairs.js';
+import {
+  ALIGNMENTS,
+  type Alignment,
+  BACKEND_PREFERENCES,
+  type BackendPreference,
+  DEFAULT_TOLERANCE,
+  ENGINE_SOLVERS,
+  type EngineSolver,
+  isAlignment,
+  isBackendPreference,
+  isEngineSolver,
+} from '../../src/index.js';
 
 // The demo's state as URL query parameters: every control has one, so a link reproduces
 // the view. Unknown or out-of-range values fall back to the defaults, and each one is
@@ -41,7 +49,7 @@ export interface DemoState {
   playing: boolean;
   /** Pause when the step count reaches this (0: never). */
   stop: number;
-  /** The perception's rotation in degrees, both panels (src/alignment.ts). */
+  /** The perception's rotation in degrees, both panels (src/engine/alignment.ts). */
   rotation: number;
   /** The perception's alignment field, both panels. */
   alignment: Alignment;

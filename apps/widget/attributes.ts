@@ -1,7 +1,15 @@
-import { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES } from '../../src/alignment.js';
-import { type BackendPreference, isBackendPreference } from '../../src/backend.js';
-import { DEFAULT_TOLERANCE } from '../../src/controller.js';
-import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver } from '../../src/pairs.js';
+import {
+  ALIGNMENTS,
+  type Alignment,
+  type BackendPreference,
+  DEFAULT_TOLERANCE,
+  ENGINE_SOLVERS,
+  type EngineSolver,
+  isAlignment,
+  isBackendPreference,
+  isEngineSolver,
+  MAX_ROTATION_DEGREES,
+} from '../../src/index.js';
 
 // Validation of the <noise-nca> attributes: every problem is one message naming the
 // attribute, its value and what is allowed, so the element can report each bad attribute

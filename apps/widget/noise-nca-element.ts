@@ -1,15 +1,18 @@
-import { perceptionAngles } from '../../src/alignment.js';
-import { chooseBackend, forgetFailedProbe } from '../../src/backend.js';
-import { CpuEngine } from '../../src/cpu/cpu-engine.js';
-import type { DeviceLostEvent, EngineOptions } from '../../src/engine.js';
-import { defaultSolver } from '../../src/engine-core.js';
-import { DeviceLostError } from '../../src/errors.js';
-import { type AnyEngine, createEngine } from '../../src/factory.js';
-import { type LoadedModel, loadModel } from '../../src/load.js';
-import type { ScalarOrMap } from '../../src/params.js';
-import { recreateEngine } from '../../src/recover.js';
-import { LossBudget } from '../../src/recovery-policy.js';
-import type { SolverName } from '../../src/tableaux.js';
+import type { DeviceLostEvent, EngineOptions, ScalarOrMap, SolverName } from '../../src/index.js';
+import {
+  type AnyEngine,
+  CpuEngine,
+  chooseBackend,
+  createEngine,
+  DeviceLostError,
+  defaultSolver,
+  forgetFailedProbe,
+  type LoadedModel,
+  LossBudget,
+  loadModel,
+  perceptionAngles,
+  recreateEngine,
+} from '../../src/index.js';
 import { type AttributeProblem, DEFAULT_RTOL, parseAttributes, WIDGET_ATTRIBUTES, type WidgetConfig } from './attributes.js';
 import { ReportedProblems } from './reported.js';
 import { widgetSheet } from './style.js';
@@ -313,7 +316,7 @@ export class NoiseNcaElement extends HTMLElement {
     this.kick();
   }
 
-  /** Once per loss: say so, stop stepping, and recover (src/recover.ts). */
+  /** Once per loss: say so, stop stepping, and recover (src/host/recover.ts). */
   private deviceLost(gen: number, e: DeviceLostEvent): void {
     if (gen !== this.generation || this.lost) return;
     this.lost = true;

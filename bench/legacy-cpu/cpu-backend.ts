@@ -3,13 +3,13 @@
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it
 // interleaved with today's engine; nothing else imports it.
-import type { DivergedEvent, RenderView } from '../../src/engine.js';
-import type { EngineBackend } from '../../src/engine-core.js';
+import type { DivergedEvent, RenderView } from '../../src/engine/engine.js';
+import type { EngineBackend } from '../../src/engine/engine-core.js';
+import { seededState } from '../../src/engine/noise.js';
+import { expandPositive, type ScalarOrMap } from '../../src/engine/params.js';
+import { stateToRgba } from '../../src/engine/render-rgba.js';
 import { EngineConfigError } from '../../src/errors.js';
-import { seededState } from '../../src/noise.js';
-import { expandPositive, type ScalarOrMap } from '../../src/params.js';
-import { stateToRgba } from '../../src/render-rgba.js';
-import { runSteps, type StepBackend, type StepOp, type StepPlan } from '../../src/solver.js';
+import { runSteps, type StepBackend, type StepOp, type StepPlan } from '../../src/solvers/solver.js';
 import { combineInto, findDivergence } from './cpu-math.js';
 import type { LegacyOrtField } from './ort-field.js';
 

@@ -3,10 +3,10 @@
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it
 // interleaved with today's engine; nothing else imports it.
-import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../../src/engine.js';
-import { EngineCore } from '../../src/engine-core.js';
-import type { NcaModel } from '../../src/model.js';
-import { checkGrid } from '../../src/params.js';
+import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../../src/engine/engine.js';
+import { EngineCore } from '../../src/engine/engine-core.js';
+import { checkGrid } from '../../src/engine/params.js';
+import type { NcaModel } from '../../src/model/model.js';
 import { LegacyCpuBackend } from './cpu-backend.js';
 import { LegacyOrtField } from './ort-field.js';
 

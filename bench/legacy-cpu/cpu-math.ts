@@ -3,7 +3,7 @@
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it
 // interleaved with today's engine; nothing else imports it.
-import type { Term } from '../../src/solver.js';
+import type { Term } from '../../src/solvers/solver.js';
 
 /** target = base + dt[p] * sum_t coef_t * k[stage_t], element-wise over a C x H x W state. */
 export function combineInto(target: Float32Array, base: Float32Array, dt: Float32Array, terms: readonly Term[], k: readonly Float32Array[], plane: number): void {

@@ -1,10 +1,10 @@
-import type { DivergedEvent, RenderView } from '../engine.js';
-import type { EngineBackend } from '../engine-core.js';
+import type { DivergedEvent, RenderView } from '../engine/engine.js';
+import type { EngineBackend } from '../engine/engine-core.js';
+import { seededState } from '../engine/noise.js';
+import { expandPositive, type ScalarOrMap } from '../engine/params.js';
+import { stateToRgba } from '../engine/render-rgba.js';
 import { EngineConfigError } from '../errors.js';
-import { seededState } from '../noise.js';
-import { expandPositive, type ScalarOrMap } from '../params.js';
-import { stateToRgba } from '../render-rgba.js';
-import { runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from '../solver.js';
+import { runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from '../solvers/solver.js';
 import { combineInto, errorNorm, findDivergence } from './cpu-math.js';
 import type { OrtField } from './ort-field.js';
 

@@ -1,7 +1,7 @@
-import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../engine.js';
-import { EngineCore } from '../engine-core.js';
-import type { NcaModel } from '../model.js';
-import { checkGrid } from '../params.js';
+import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../engine/engine.js';
+import { EngineCore } from '../engine/engine-core.js';
+import { checkGrid } from '../engine/params.js';
+import type { NcaModel } from '../model/model.js';
 import { CpuBackend } from './cpu-backend.js';
 import { type CpuThreads, OrtField } from './ort-field.js';
 

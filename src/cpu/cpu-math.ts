@@ -1,4 +1,4 @@
-import type { Term } from '../solver.js';
+import type { Term } from '../solvers/solver.js';
 
 /**
  * target = base + dt[p] * sum_t coef_t * k[stage_t], element-wise over a C x H x W state

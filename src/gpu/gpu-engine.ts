@@ -1,8 +1,8 @@
-import type { DeviceLease } from '../backend.js';
-import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine.js';
-import { EngineCore } from '../engine-core.js';
-import type { NcaModel } from '../model.js';
-import { checkGrid } from '../params.js';
+import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine/engine.js';
+import { EngineCore } from '../engine/engine-core.js';
+import { checkGrid } from '../engine/params.js';
+import type { DeviceLease } from '../host/backend.js';
+import type { NcaModel } from '../model/model.js';
 import { acquireDevice } from './device.js';
 import { GpuBackend, type GpuHooks } from './gpu-backend.js';
 import type { Tunables } from './pipelines.js';
@@ -10,7 +10,7 @@ import type { Tunables } from './pipelines.js';
 export interface GpuEngineOptions extends EngineOptions {
   /** Use this device; the engine then never destroys it. */
   readonly device?: GPUDevice;
-  /** Use a leased shared device (src/backend.ts); the engine gives the lease back on destroy(). */
+  /** Use a leased shared device (src/host/backend.ts); the engine gives the lease back on destroy(). */
   readonly lease?: DeviceLease;
   /** Where to request an adapter when no device is given; default navigator.gpu. */
   readonly gpu?: GPU;

@@ -1,5 +1,5 @@
-import type { NcaModel } from '../model.js';
-import type { ScalarOrMap } from '../params.js';
+import type { ScalarOrMap } from '../engine/params.js';
+import type { NcaModel } from '../model/model.js';
 import { channelQuads } from './shader-source.js';
 
 // Conversions between the model's row-major tensors / C x H x W states and the

@@ -5,7 +5,7 @@ import fieldTemplate from '../../shaders/field.wgsl.tmpl?raw';
 import renderWgsl from '../../shaders/render.wgsl?raw';
 import seedWgsl from '../../shaders/seed.wgsl?raw';
 import sumWgsl from '../../shaders/sum.wgsl?raw';
-import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model.js';
+import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model/model.js';
 import type { KernelName } from './layout.js';
 
 // Model facts reach every kernel the way the tunables do: as `override` constants set at

@@ -2,10 +2,10 @@ import { afterAll, beforeAll, describe, expect, it, vi } from 'vitest';
 import { CpuBackend } from '../../src/cpu/cpu-backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
-import type { DivergedEvent } from '../../src/engine.js';
+import type { DivergedEvent } from '../../src/engine/engine.js';
 import { EngineConfigError } from '../../src/errors.js';
-import { PAIRS } from '../../src/pairs.js';
-import { planPair } from '../../src/solver.js';
+import { PAIRS } from '../../src/solvers/pairs.js';
+import { planPair } from '../../src/solvers/solver.js';
 import { attemptsOf, loadAdaptiveGolden, maxRelDiff, replay, runController, ADAPTIVE_TOLERANCES as TOL } from './helpers/adaptive.js';
 import { maxAbsDiff } from './helpers/fixtures.js';
 

@@ -1,8 +1,8 @@
 import { afterAll, beforeAll, expect, it } from 'vitest';
 import { GpuBackend } from '../../src/gpu/gpu-backend.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
-import { PAIRS } from '../../src/pairs.js';
-import { planPair } from '../../src/solver.js';
+import { PAIRS } from '../../src/solvers/pairs.js';
+import { planPair } from '../../src/solvers/solver.js';
 import { attemptsOf, loadAdaptiveGolden, maxRelDiff, replay, runController, ADAPTIVE_TOLERANCES as TOL } from './helpers/adaptive.js';
 import { maxAbsDiff } from './helpers/fixtures.js';
 import { describeGpu, type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';

@@ -1,10 +1,10 @@
 import { describe, expect, it } from 'vitest';
-import { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from '../../src/alignment.js';
-import { decodeFloat32 } from '../../src/base64.js';
+import { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from '../../src/engine/alignment.js';
 import { EngineConfigError } from '../../src/errors.js';
+import { decodeFloat32 } from '../../src/model/base64.js';
 import { readJson } from './helpers/fixtures.js';
 
-// src/alignment.ts against tests/fixtures/alignment.json, written by nca-fixtures from its twin
+// src/engine/alignment.ts against tests/fixtures/alignment.json, written by nca-fixtures from its twin
 // nca_lab/alignment.py (docs/method.md, "Rotation and alignment of the perception"). Both compute
 // in float64 with the same formulas in the same order (atan2 from each language's C library
 // or its equivalent) and round once to float32, so the maps must be the same float32s.
@@ -25,7 +25,7 @@ interface AlignmentFixture {
 
 const fixture = readJson('alignment.json') as AlignmentFixture;
 
-describe('perception angle maps (src/alignment.ts) vs tests/fixtures/alignment.json', () => {
+describe('perception angle maps (src/engine/alignment.ts) vs tests/fixtures/alignment.json', () => {
   it('has the same alignments and rotation limit, and covers each alignment on odd and even grids', () => {
     expect(fixture.version).toBe(1);
     expect(fixture.alignments).toEqual([...ALIGNMENTS]);

@@ -1,8 +1,8 @@
 import { describe, expect, it } from 'vitest';
-import { DEFAULT_DIVERGENCE_BOUND } from '../../src/engine.js';
+import { DEFAULT_DIVERGENCE_BOUND } from '../../src/engine/engine.js';
 import { ModelRangeError } from '../../src/errors.js';
-import { DEFAULT_LAPLACIAN_SPLIT, FILTERS, LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel } from '../../src/model.js';
-import { SOLVER_NAMES, TABLEAUX } from '../../src/tableaux.js';
+import { DEFAULT_LAPLACIAN_SPLIT, FILTERS, LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel } from '../../src/model/model.js';
+import { SOLVER_NAMES, TABLEAUX } from '../../src/solvers/tableaux.js';
 import { readJson } from './helpers/fixtures.js';
 import { SOBEL_X, SOBEL_Y, transpose3 } from './helpers/reference.js';
 

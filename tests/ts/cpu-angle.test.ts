@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { seededState } from '../../src/engine/noise.js';
 import { EngineConfigError } from '../../src/errors.js';
-import { seededState } from '../../src/noise.js';
 import { loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { referenceRun } from './helpers/reference.js';
 import { quarterTurn } from './helpers/rotate.js';

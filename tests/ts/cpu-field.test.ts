@@ -4,8 +4,8 @@ import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { combineInto, combineReference, findDivergence } from '../../src/cpu/cpu-math.js';
 import { MAX_DEFAULT_THREADS, NOT_ISOLATED_REASON, OrtField, planThreads, type ThreadEnvironment } from '../../src/cpu/ort-field.js';
 import { EngineConfigError } from '../../src/errors.js';
-import type { Term } from '../../src/solver.js';
-import { SOLVER_NAMES } from '../../src/tableaux.js';
+import type { Term } from '../../src/solvers/solver.js';
+import { SOLVER_NAMES } from '../../src/solvers/tableaux.js';
 import { loadGolden, sameBits, stateAfter } from './helpers/fixtures.js';
 
 // The CPU engine's field and stage arithmetic after issue 11: thread planning, the unrolled

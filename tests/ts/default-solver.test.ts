@@ -1,8 +1,8 @@
 import { describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
-import { defaultSolver } from '../../src/engine-core.js';
+import { defaultSolver } from '../../src/engine/engine-core.js';
 import { ModelRangeError } from '../../src/errors.js';
-import type { NcaModel } from '../../src/model.js';
+import type { NcaModel } from '../../src/model/model.js';
 import { loadGolden } from './helpers/fixtures.js';
 
 // The solver an engine (and the widget, and the demo) uses when none is asked for: the

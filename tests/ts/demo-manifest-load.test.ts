@@ -3,11 +3,11 @@ import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { loadManifest, ManifestError } from '../../apps/demo/manifest.js';
 import { thumbnailType } from '../../apps/demo/thumbnail.js';
-import { MODEL_LIMITS } from '../../src/model.js';
+import { MODEL_LIMITS } from '../../src/model/model.js';
 import { startServer, type TestServer } from './helpers/http-server.js';
 
 // The demo's manifest (apps/demo/manifest.ts) over a real HTTP server: only the page's own
-// origin, read under MODEL_LIMITS.maxManifestBytes, its paths resolved by src/file-ref.ts.
+// origin, read under MODEL_LIMITS.maxManifestBytes, its paths resolved by src/model/file-ref.ts.
 
 const ROOT = join(import.meta.dirname, '..', '..');
 

@@ -1,7 +1,7 @@
 import { gzipSync } from 'node:zlib';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { FileTooLargeError, ModelFetchError } from '../../src/errors.js';
-import { fetchCapped } from '../../src/fetch-capped.js';
+import { fetchCapped } from '../../src/model/fetch-capped.js';
 import { endless, startServer, type TestServer } from './helpers/http-server.js';
 
 // Issue 10, part 4: bodies are read as a stream under a cap, after the declared length is

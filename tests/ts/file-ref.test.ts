@@ -3,9 +3,9 @@ import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { ManifestError, parseManifest } from '../../apps/demo/manifest.js';
 import { FileReferenceError, type ModelFormatError, ModelRangeError } from '../../src/errors.js';
-import { checkFileRef, resolveFileRef } from '../../src/file-ref.js';
-import { loadModel } from '../../src/load.js';
-import { parseModelText } from '../../src/model.js';
+import { checkFileRef, resolveFileRef } from '../../src/model/file-ref.js';
+import { loadModel } from '../../src/model/load.js';
+import { parseModelText } from '../../src/model/model.js';
 import { FIXTURES } from './helpers/fixtures.js';
 import { startServer, type TestServer } from './helpers/http-server.js';
 
@@ -91,7 +91,7 @@ function escapes(ref: string): boolean {
   }
 }
 
-describe('file references (src/file-ref.ts)', () => {
+describe('file references (src/model/file-ref.ts)', () => {
   it(`refuses ${HOSTILE.length} hostile forms with a FileReferenceError naming the field`, () => {
     expect(HOSTILE.length).toBeGreaterThanOrEqual(20);
     for (const ref of HOSTILE) {

@@ -1,7 +1,7 @@
 import { afterAll, beforeAll, expect, it } from 'vitest';
+import { seededState } from '../../src/engine/noise.js';
 import { EngineConfigError } from '../../src/errors.js';
 import { GpuEngine, type GpuEngineOptions } from '../../src/gpu/gpu-engine.js';
-import { seededState } from '../../src/noise.js';
 import { loadGolden, maxAbs, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 import { randomModel, referenceRun } from './helpers/reference.js';

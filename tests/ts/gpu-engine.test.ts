@@ -1,8 +1,8 @@
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { stateToRgba } from '../../src/engine/render-rgba.js';
 import { EngineDestroyedError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
-import { stateToRgba } from '../../src/render-rgba.js';
 import { GOLDEN_FOLDERS, loadGolden, maxAbsDiff, sameBits, stateAfter } from './helpers/fixtures.js';
 import { describeGpu, type GpuHandle, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 

@@ -1,10 +1,10 @@
 import { afterAll, describe, expect, it } from 'vitest';
-import { chooseBackend, sharedDeviceLeases } from '../../src/backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { DeviceLostError, EngineConfigError, NoAdapterError, OnnxMissingError, WebGPUUnavailableError } from '../../src/errors.js';
-import { createEngine } from '../../src/factory.js';
 import { acquireDevice } from '../../src/gpu/device.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
+import { chooseBackend, sharedDeviceLeases } from '../../src/host/backend.js';
+import { createEngine } from '../../src/host/factory.js';
 import { loadGolden } from './helpers/fixtures.js';
 import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 

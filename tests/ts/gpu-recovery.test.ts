@@ -1,15 +1,15 @@
 import { afterAll, describe, expect, it } from 'vitest';
-import { sharedDeviceLeases } from '../../src/backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
+import { seededState } from '../../src/engine/noise.js';
 import { DeviceLostError, EngineConfigError, NoAdapterError } from '../../src/errors.js';
-import { createEngine } from '../../src/factory.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
-import { seededState } from '../../src/noise.js';
-import { recreateEngine } from '../../src/recover.js';
+import { sharedDeviceLeases } from '../../src/host/backend.js';
+import { createEngine } from '../../src/host/factory.js';
+import { recreateEngine } from '../../src/host/recover.js';
 import { loadGolden } from './helpers/fixtures.js';
 import { describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
 
-// Recovery after a lost device (src/recover.ts, the shared device of src/backend.ts), on
+// Recovery after a lost device (src/host/recover.ts, the shared device of src/host/backend.ts), on
 // Dawn: a new engine on a fresh device with the same settings, a checkpoint restored, the
 // CPU engine when no device can be had, and an in-flight step that fails as a device loss.
 

@@ -1,12 +1,12 @@
 import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { encodeFloat32 } from '../../src/base64.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { FileTooLargeError, ModelFetchError, ModelFormatError, OnnxDigestError, OnnxGraphError } from '../../src/errors.js';
-import { loadModel } from '../../src/load.js';
-import { MODEL_LIMITS, type NcaModel, parseModelText } from '../../src/model.js';
-import { sha256Hex } from '../../src/onnx-digest.js';
+import { encodeFloat32 } from '../../src/model/base64.js';
+import { loadModel } from '../../src/model/load.js';
+import { MODEL_LIMITS, type NcaModel, parseModelText } from '../../src/model/model.js';
+import { sha256Hex } from '../../src/model/onnx-digest.js';
 import { FIXTURES, maxAbsDiff, sameBits } from './helpers/fixtures.js';
 import { startServer, type TestServer } from './helpers/http-server.js';
 import { referenceField } from './helpers/reference.js';

@@ -1,9 +1,9 @@
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
-import { decodeBase64, encodeFloat32 } from '../../src/base64.js';
 import { ModelDataError, ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from '../../src/errors.js';
-import { LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel, parseModelText } from '../../src/model.js';
+import { decodeBase64, encodeFloat32 } from '../../src/model/base64.js';
+import { LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel, parseModelText } from '../../src/model/model.js';
 import { FIXTURES } from './helpers/fixtures.js';
 
 const text = readFileSync(join(FIXTURES, 'golden', 'model.json'), 'utf8');

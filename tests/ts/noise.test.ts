@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
-import { decodeFloat32 } from '../../src/base64.js';
-import { pcg, seededState } from '../../src/noise.js';
+import { pcg, seededState } from '../../src/engine/noise.js';
+import { decodeFloat32 } from '../../src/model/base64.js';
 import { readJson } from './helpers/fixtures.js';
 
 interface Vectors {

@@ -1,9 +1,9 @@
 import { describe, expect, it } from 'vitest';
-import { CONTROLLER, Controller, checkTolerance, DEFAULT_TOLERANCE } from '../../src/controller.js';
 import { EngineConfigError, StepSizeTooSmallError } from '../../src/errors.js';
-import { ENGINE_SOLVERS, isEngineSolver, isPairName, PAIR_NAMES, PAIRS } from '../../src/pairs.js';
-import { planPair, runAttempt } from '../../src/solver.js';
-import { SOLVER_NAMES } from '../../src/tableaux.js';
+import { CONTROLLER, Controller, checkTolerance, DEFAULT_TOLERANCE } from '../../src/solvers/controller.js';
+import { ENGINE_SOLVERS, isEngineSolver, isPairName, PAIR_NAMES, PAIRS } from '../../src/solvers/pairs.js';
+import { planPair, runAttempt } from '../../src/solvers/solver.js';
+import { SOLVER_NAMES } from '../../src/solvers/tableaux.js';
 import { readJson } from './helpers/fixtures.js';
 
 interface RawPair {
@@ -23,7 +23,7 @@ const fixture = readJson('adaptive.json') as {
   controller: { norm: string; safety: number; fac_min: number; fac_max: number; beta: number; rtol: number; atol: number; dt_min: number; dt_max: number };
 };
 
-describe('embedded pairs (src/pairs.ts) against tests/fixtures/adaptive.json', () => {
+describe('embedded pairs (src/solvers/pairs.ts) against tests/fixtures/adaptive.json', () => {
   it('cover exactly the pairs of the fixture, after the fixed-step solvers', () => {
     expect(fixture.version).toBe(1);
     expect([...PAIR_NAMES].sort()).toEqual(Object.keys(fixture.pairs).sort());

@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
-import { DEFAULT_RECOVERY_POLICY, delayBefore, LossBudget } from '../../src/recovery-policy.js';
+import { DEFAULT_RECOVERY_POLICY, delayBefore, LossBudget } from '../../src/host/recovery-policy.js';
 
-// How many times a host tries WebGPU again after device losses (src/recovery-policy.ts).
+// How many times a host tries WebGPU again after device losses (src/host/recovery-policy.ts).
 
 describe('loss budget', () => {
   const policy = { gpuAttempts: 3, delaysMs: [0, 250, 1000], maxLosses: 3, windowMs: 60_000 };

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
+import { stateToRgba } from '../../src/engine/render-rgba.js';
 import { EngineConfigError } from '../../src/errors.js';
-import { stateToRgba } from '../../src/render-rgba.js';
 
 describe("state to RGBA (the CPU engine's render)", () => {
   // 4 channels, 1 x 2 cells: channel-major C x H x W.

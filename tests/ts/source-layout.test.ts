@@ -1,11 +1,15 @@
 import { readdirSync, readFileSync } from 'node:fs';
-import { join, relative, resolve } from 'node:path';
+import { dirname, join, relative, resolve } from 'node:path';
 import { describe, expect, it } from 'vitest';
 
-// The layout the runtime doc describes: src/ is the runtime library, apps/ holds the apps
-// that use it (demo, widget). No import cycles, the runtime never imports an app, the apps
-// never import each other, and the demo keeps no module-level mutable state (its state is
-// one DemoApp object).
+// The layout the runtime doc describes: src/ is the runtime library, cut by concern (model/,
+// solvers/, engine/, gpu/, cpu/, host/), apps/ holds the apps that use it (demo, widget). No
+// import cycles (type-only imports and re-exports count: a cycle of types is still a cycle for
+// a reader), the runtime never imports an app, the apps never import each other and use the
+// runtime only through its public entry src/index.ts, and the demo keeps no module-level
+// mutable state (its state is one DemoApp object). A hand-written scan, not a dependency
+// tool: dependency-cruiser and madge parse TypeScript through the compiler's JavaScript API,
+// which TypeScript 7's native compiler does not ship.
 
 const ROOT = resolve(import.meta.dirname, '..', '..');
 
@@ -17,13 +21,12 @@ function files(dir: string): string[] {
   });
 }
 
-/** Value imports (type-only imports are erased) of a file, as absolute .ts paths. */
+/** Every relative module a file imports or re-exports (type-only ones included), as absolute .ts paths. */
 function imports(file: string): string[] {
   const text = readFileSync(file, 'utf8');
   const out: string[] = [];
-  for (const m of text.matchAll(/^import\s+(type\s+)?[^'"]*?from\s+'(\.[^']+)'/gm)) {
-    if (m[1]) continue;
-    const spec = m[2] ?? '';
+  for (const m of text.matchAll(/^(?:import|export)\s[^'"]*?from\s+'(\.[^']+)'/gm)) {
+    const spec = m[1] ?? '';
     if (!spec.endsWith('.js')) continue;
     out.push(resolve(file, '..', spec.replace(/\.js$/, '.ts')));
   }
@@ -36,7 +39,7 @@ describe('source layout', () => {
   const name = (f: string): string => relative(ROOT, f);
 
   it('finds the runtime and both apps', () => {
-    expect(all.map(name)).toEqual(expect.arrayContaining(['src/engine-core.ts', 'apps/demo/main.ts', 'apps/widget/index.ts']));
+    expect(all.map(name)).toEqual(expect.arrayContaining(['src/engine/engine-core.ts', 'apps/demo/main.ts', 'apps/widget/index.ts']));
   });
 
   it('has no import cycles', () => {
@@ -56,15 +59,23 @@ describe('source layout', () => {
     expect(cycles).toEqual([]);
   });
 
-  it('the runtime imports no app, and each app only itself and the runtime', () => {
+  it('the runtime imports no app, and each app only itself and the runtime, through src/index.ts', () => {
     for (const f of all) {
       const home = name(f).startsWith('src/') ? 'src/' : name(f).split('/').slice(0, 2).join('/');
       for (const g of graph.get(f) ?? []) {
         const target = name(g);
         if (home === 'src/') expect(target, name(f)).toMatch(/^src\//);
-        else expect(target.startsWith('src/') || target.startsWith(`${home}/`), `${name(f)} imports ${target}`).toBe(true);
+        else expect(target === 'src/index.ts' || target.startsWith(`${home}/`), `${name(f)} imports ${target}`).toBe(true);
       }
     }
+  });
+
+  it('cuts src/ by concern: no folder of more than 12 files, no loose file but the entry, the errors and the ambient types', () => {
+    const runtime = all.filter((f) => name(f).startsWith('src/'));
+    const perFolder = new Map<string, number>();
+    for (const f of runtime) perFolder.set(dirname(name(f)), (perFolder.get(dirname(name(f))) ?? 0) + 1);
+    for (const [folder, count] of perFolder) expect(count, folder).toBeLessThanOrEqual(12);
+    expect(runtime.filter((f) => dirname(name(f)) === 'src').map(name).sort()).toEqual(['src/errors.ts', 'src/index.ts']);
   });
 
   it('the demo keeps no module-level mutable state', () => {

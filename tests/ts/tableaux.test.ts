@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
-import { planStep, runSteps, type StepBackend } from '../../src/solver.js';
-import { SOLVER_NAMES, TABLEAUX } from '../../src/tableaux.js';
+import { planStep, runSteps, type StepBackend } from '../../src/solvers/solver.js';
+import { SOLVER_NAMES, TABLEAUX } from '../../src/solvers/tableaux.js';
 import { readJson } from './helpers/fixtures.js';
 
 interface RawTableau {

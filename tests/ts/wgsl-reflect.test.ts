@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { ResourceType, WgslReflect } from 'wgsl_reflect/wgsl_reflect.module.js';
 import { KERNELS, type KernelName } from '../../src/gpu/layout.js';
 import { expandUnroll, KERNEL_OVERRIDES, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
-import { LAPLACIAN_SPLITS } from '../../src/model.js';
+import { LAPLACIAN_SPLITS } from '../../src/model/model.js';
 import { readJson } from './helpers/fixtures.js';
 
 // src/gpu/layout.ts is the one source of truth for bindings and uniform layouts; this

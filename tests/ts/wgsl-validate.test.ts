@@ -4,7 +4,7 @@ import { NagaError, nagaVersion, parseWgsl, validate } from 'naga-wasm';
 import { describe, expect, it } from 'vitest';
 import { KERNELS, type KernelName, MAX_COMBINE_TERMS } from '../../src/gpu/layout.js';
 import { shaderSource } from '../../src/gpu/shader-source.js';
-import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../../src/model.js';
+import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../../src/model/model.js';
 
 // Every kernel, exactly as the runtime assembles it, through naga (wgpu's shader compiler,
 // compiled to WebAssembly: npm naga-wasm), so a shader error shows up without a GPU or a

@@ -1,4 +1,4 @@
-import type { DivergedEvent } from '../../engine.js';
+import type { DivergedEvent } from '../../engine/engine.js';
 import { encodeParams, entries } from '../layout.js';
 import { BindGroupCache, dispatchCells, type KernelContext, uniformBuffer } from './context.js';
 

@@ -1,5 +1,5 @@
 import { EngineConfigError } from '../../errors.js';
-import type { StepPlan } from '../../solver.js';
+import type { StepPlan } from '../../solvers/solver.js';
 import { encodeParams, entries, KERNELS, MAX_COMBINE_TERMS } from '../layout.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext } from './context.js';
 

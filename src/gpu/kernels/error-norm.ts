@@ -1,5 +1,5 @@
 import { EngineConfigError } from '../../errors.js';
-import type { Term } from '../../solver.js';
+import type { Term } from '../../solvers/solver.js';
 import { encodeParams, entries, KERNELS, MAX_COMBINE_TERMS } from '../layout.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext, uniformBuffer } from './context.js';
 

@@ -1,5 +1,5 @@
-import type { NcaModel } from '../../model.js';
-import type { ScalarOrMap } from '../../params.js';
+import type { ScalarOrMap } from '../../engine/params.js';
+import type { NcaModel } from '../../model/model.js';
 import { encodeParams, entries } from '../layout.js';
 import { packFrame, packW1, packW2t } from '../pack.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext, uniformBuffer } from './context.js';

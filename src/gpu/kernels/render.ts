@@ -1,5 +1,5 @@
-import type { RenderView } from '../../engine.js';
-import { viewChannel } from '../../render-rgba.js';
+import type { RenderView } from '../../engine/engine.js';
+import { viewChannel } from '../../engine/render-rgba.js';
 import { encodeParams, entries } from '../layout.js';
 import { BindGroupCache, type KernelContext, uniformBuffer } from './context.js';
 

@@ -1,6 +1,6 @@
-import { encodeFloat32 } from '../../../src/base64.js';
 import { CpuEngine } from '../../../src/cpu/cpu-engine.js';
-import { parseModelText } from '../../../src/model.js';
+import { encodeFloat32 } from '../../../src/model/base64.js';
+import { parseModelText } from '../../../src/model/model.js';
 import { decodeGolden, maxAbsDiff, type RawGolden } from '../../ts/helpers/golden-format.js';
 
 // The page side of tests/e2e/cpu-threads.spec.ts: runs the CPU engine with a thread count

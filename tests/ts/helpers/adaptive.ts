@@ -1,9 +1,9 @@
 import { join } from 'node:path';
-import { type AdaptiveBackend, advanceAdaptive } from '../../../src/adaptive.js';
-import { decodeFloat32 } from '../../../src/base64.js';
-import { DEFAULT_TOLERANCE, type Decision, type StepSizer } from '../../../src/controller.js';
-import type { NcaEngine } from '../../../src/engine.js';
-import { PAIRS, type PairName } from '../../../src/pairs.js';
+import type { NcaEngine } from '../../../src/engine/engine.js';
+import { decodeFloat32 } from '../../../src/model/base64.js';
+import { type AdaptiveBackend, advanceAdaptive } from '../../../src/solvers/adaptive.js';
+import { DEFAULT_TOLERANCE, type Decision, type StepSizer } from '../../../src/solvers/controller.js';
+import { PAIRS, type PairName } from '../../../src/solvers/pairs.js';
 import { FIXTURES, readGoldenFolder } from './fixtures.js';
 import { decodeGoldenHeader, type GoldenHeader, type RawGoldenHeader } from './golden-format.js';
 

@@ -1,7 +1,7 @@
 import { readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
-import type { NcaEngine } from '../../../src/engine.js';
-import { type NcaModel, parseModelText } from '../../../src/model.js';
+import type { NcaEngine } from '../../../src/engine/engine.js';
+import { type NcaModel, parseModelText } from '../../../src/model/model.js';
 import { decodeGolden, type Golden, type RawGolden, type RawGoldenHeader } from './golden-format.js';
 
 export { type Golden, type GoldenCase, maxAbsDiff } from './golden-format.js';

@@ -1,7 +1,7 @@
-import { decodeFloat32 } from '../../../src/base64.js';
-import type { NcaModel } from '../../../src/model.js';
-import type { ScalarOrMap } from '../../../src/params.js';
-import type { SolverName } from '../../../src/tableaux.js';
+import type { ScalarOrMap } from '../../../src/engine/params.js';
+import { decodeFloat32 } from '../../../src/model/base64.js';
+import type { NcaModel } from '../../../src/model/model.js';
+import type { SolverName } from '../../../src/solvers/tableaux.js';
 
 // The golden fixtures' format (tests/fixtures/README.md) decoded in one place, with no Node
 // imports, so the Node tests (helpers/fixtures.ts) and the browser page of the CPU-thread spec

@@ -1,9 +1,9 @@
-import { encodeFloat32 } from '../../../src/base64.js';
 import { combineInto } from '../../../src/cpu/cpu-math.js';
-import { LAPLACIAN_SPLITS, type NcaModel, parseModel } from '../../../src/model.js';
-import { seededState } from '../../../src/noise.js';
-import { planStep, runSteps } from '../../../src/solver.js';
-import { type SolverName, TABLEAUX } from '../../../src/tableaux.js';
+import { seededState } from '../../../src/engine/noise.js';
+import { encodeFloat32 } from '../../../src/model/base64.js';
+import { LAPLACIAN_SPLITS, type NcaModel, parseModel } from '../../../src/model/model.js';
+import { planStep, runSteps } from '../../../src/solvers/solver.js';
+import { type SolverName, TABLEAUX } from '../../../src/solvers/tableaux.js';
 
 // A plain-loop reference of docs/model-format.md "The field", straight from the
 // formulas, for model shapes the golden fixture does not cover (channels not a

@@ -1,11 +1,11 @@
 """The perception angle map of docs/method.md ("Rotation and alignment of the perception"):
-theta(x, y) = rotation + alpha(x, y), alpha from an alignment field. The twin of src/alignment.ts;
+theta(x, y) = rotation + alpha(x, y), alpha from an alignment field. The twin of src/engine/alignment.ts;
 tests/fixtures/alignment.json (written by nca-fixtures) holds both to the same float32 values.
 
 Why per-cell Python floats and math.atan2 rather than numpy: the TypeScript side computes in float64
 with Math.atan2 and rounds once to float32, and numpy's vectorised transcendental functions may use
 SIMD implementations that differ from the C library's in the last bit; math.atan2 is the C
-library's, and the arithmetic around it is written in the same order as src/alignment.ts.
+library's, and the arithmetic around it is written in the same order as src/engine/alignment.ts.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 ALIGNMENTS = ("cartesian", "polar", "bipolar")
-# Largest |rotation| in degrees accepted (src/alignment.ts MAX_ROTATION_DEGREES): any angle is
+# Largest |rotation| in degrees accepted (src/engine/alignment.ts MAX_ROTATION_DEGREES): any angle is
 # allowed, but a huge one is a typo, and loses precision.
 MAX_ROTATION_DEGREES = 360_000
 

@@ -5,7 +5,7 @@ the noise-nca one. The adaptive solvers apart (adaptive.json: the embedded pairs
 controller; golden-adaptive/: a shipped model grown by bs3 and dopri5 for a few accepted steps,
 with every attempt's dt and error norm), so the fixed-step files stay as they are. A few golden/
 cases turn the perception (an angle, or an alignment's angle map), and alignment.json holds
-alignment.perception_angles on small grids, for src/alignment.ts."""
+alignment.perception_angles on small grids, for src/engine/alignment.ts."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ MANIFEST_VERSION = 1
 
 
 def _file_ref(ref: str, where: str) -> str:
-    """A path the demo resolves (src/file-ref.ts): relative to the manifest, inside its folder."""
+    """A path the demo resolves (src/model/file-ref.ts): relative to the manifest, inside its folder."""
     from .model_format import ModelFormatError, check_file_ref
 
     try:

@@ -47,7 +47,7 @@ Spacing = float | torch.Tensor  # a scalar, or a per-pixel map broadcastable to 
 # a scalar, or a per-pixel map broadcastable to [B, 1, H, W] (alignment.perception_angles builds one).
 Angle = float | torch.Tensor
 
-# The browser loader's limits on a model (src/model.ts MODEL_LIMITS and its noise_level check;
+# The browser loader's limits on a model (src/model/model.ts MODEL_LIMITS and its noise_level check;
 # tests/test_constants.py compares the two). Every model built here lies inside them, so no
 # exporter can write a model the loader refuses, and no bad seed noise reaches a rollout.
 MODEL_LIMITS = {

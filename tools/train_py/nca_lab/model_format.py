@@ -1,8 +1,8 @@
 """The browser model format, version 1 (docs/model-format.md): write and read model folders.
 
-One contract for both sides: the reader here enforces what the TypeScript loader (src/model.ts)
+One contract for both sides: the reader here enforces what the TypeScript loader (src/model/model.ts)
 enforces, with the same limits (model.py's MODEL_LIMITS for the model, FILE_LIMITS here for the
-file; tests/test_constants.py compares both with src/model.ts), and the exporter runs every
+file; tests/test_constants.py compares both with src/model/model.ts), and the exporter runs every
 document it is about to write through that reader first, so no exporter writes a file the
 loader refuses. NaN and infinity are never written (they are not JSON).
 """
@@ -30,7 +30,7 @@ FORMAT_NAME = "noise-nca"
 FORMAT_VERSION = 1
 ENCODING = "base64-float32-le"
 THUMBNAIL_SIZE = 64
-# The TypeScript loader's caps on the file (src/model.ts MODEL_LIMITS and json-read.ts asString;
+# The TypeScript loader's caps on the file (src/model/model.ts MODEL_LIMITS and json-read.ts asString;
 # tests/test_model_contract.py compares them). The byte caps are checked before a body is read.
 FILE_LIMITS = {
     "max_json_chars": 16 * 1024 * 1024,  # model.json text; the largest legal model is about 1.5 MB
@@ -44,7 +44,7 @@ FILE_LIMITS = {
 # files.onnx_sha256: the SHA-256 of field.onnx, lowercase hex (the loader checks it before the graph).
 ONNX_DIGEST = "onnx_sha256"
 _DIGEST_RE = re.compile(r"[0-9a-f]{64}")
-# A file reference (src/file-ref.ts): '/'-separated segments of URL-unreserved characters, no '.' or
+# A file reference (src/model/file-ref.ts): '/'-separated segments of URL-unreserved characters, no '.' or
 # '..' segment, so it names a file inside the model folder and nothing a URL parser could reinterpret.
 _SEGMENT_RE = re.compile(r"[A-Za-z0-9._~-]+")
 
@@ -251,7 +251,7 @@ def _string(value: object, where: str, limit: int = FILE_LIMITS["max_string_char
 
 
 def check_file_ref(ref: str, where: str) -> str:
-    """A file reference as the loader accepts it (src/file-ref.ts): relative, inside its folder."""
+    """A file reference as the loader accepts it (src/model/file-ref.ts): relative, inside its folder."""
     _string(ref, where)
     if not ref or any(not _SEGMENT_RE.fullmatch(seg) or seg in (".", "..") for seg in ref.split("/")):
         raise ModelFormatError(

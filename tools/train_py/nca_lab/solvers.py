@@ -13,7 +13,7 @@ on (local extrapolation, as in Dormand & Prince 1980, Hairer's DOPRI5 and scipy'
 Both pairs are FSAL (first same as last): their last stage is f(y_new), the next step's first
 stage, so an accepted step costs one field evaluation less than its stage count.
 The pairs live apart from TABLEAUX, the fixed-step solvers that training uses and that
-tests/fixtures/tableaux.json and src/tableaux.ts mirror; they are written to
+tests/fixtures/tableaux.json and src/solvers/tableaux.ts mirror; they are written to
 tests/fixtures/adaptive.json instead (docs/method.md, "Adaptive test solvers").
 """
 

@@ -73,7 +73,7 @@ def test_dopri5_weights_are_dormand_and_prince():
 
 
 def test_the_fixed_step_tableaux_are_unchanged():
-    # tests/fixtures/tableaux.json (checked by the TypeScript side against src/tableaux.ts) holds only these.
+    # tests/fixtures/tableaux.json (checked by the TypeScript side against src/solvers/tableaux.ts) holds only these.
     assert list(TABLEAUX) == ["euler", "heun", "midpoint", "ralston", "ssprk3", "rk4"]
     fixture = json.loads((REPO / "tests/fixtures/tableaux.json").read_text())["tableaux"]
     assert fixture == {name: t.to_json() for name, t in TABLEAUX.items()}

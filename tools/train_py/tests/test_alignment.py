@@ -1,6 +1,6 @@
 """nca_lab/alignment.py, the perception angle maps of docs/method.md ("Rotation and alignment of the
 perception"): the fields point where the spec says, they are computed in float64 and rounded once,
-bad input is refused, and tests/fixtures/alignment.json (which src/alignment.ts is held to) is theirs."""
+bad input is refused, and tests/fixtures/alignment.json (which src/engine/alignment.ts is held to) is theirs."""
 
 from __future__ import annotations
 

@@ -20,10 +20,10 @@ from conftest import REPO
 
 
 def _typescript_limits() -> dict[str, int]:
-    """src/model.ts's MODEL_LIMITS object, read from the source (values: integer products)."""
+    """src/model/model.ts's MODEL_LIMITS object, read from the source (values: integer products)."""
     text = (REPO / "src" / "model.ts").read_text()
     body = re.search(r"export const MODEL_LIMITS = \{(.*?)\} as const;", text, re.S)
-    assert body, "MODEL_LIMITS not found in src/model.ts"
+    assert body, "MODEL_LIMITS not found in src/model/model.ts"
     limits = {}
     for key, expr in re.findall(r"^\s*(\w+):\s*([^,]+),", body.group(1), re.M):
         assert re.fullmatch(r"[\d\s*]+", expr), f"{key}: {expr!r} is not a product of integers"
@@ -38,7 +38,7 @@ def test_python_limits_are_the_typescript_loaders():
     assert (ts["minNoiseLevel"], ts["maxNoiseLevel"]) == MODEL_LIMITS["noise_level"]
     assert ts["maxJsonChars"] == FILE_LIMITS["max_json_chars"]
     assert ts["maxNameChars"] == FILE_LIMITS["max_name_chars"]
-    # The byte caps src/fetch-capped.ts applies before reading a body.
+    # The byte caps src/model/fetch-capped.ts applies before reading a body.
     assert ts["maxJsonBytes"] == FILE_LIMITS["max_json_bytes"]
     assert ts["maxOnnxBytes"] == FILE_LIMITS["max_onnx_bytes"]
     assert ts["maxThumbnailBytes"] == FILE_LIMITS["max_thumbnail_bytes"]

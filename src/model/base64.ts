@@ -1,4 +1,4 @@
-import { ModelDataError } from './errors.js';
+import { ModelDataError } from '../errors.js';
 
 // A strict RFC 4648 decoder (standard alphabet, padding required): atob() is lenient
 // about whitespace and missing padding, which would hide truncated exports.

@@ -1,25 +1,12 @@
-import type { SolverName, Tableau } from './tableaux.js';
-import { SOLVER_NAMES } from './tableaux.js';
+import type { PairName } from './names.js';
+import type { Tableau } from './tableaux.js';
+
+export { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIR_NAMES, type PairName } from './names.js';
 
 // The embedded Runge-Kutta pairs (adaptive solvers), identical to EMBEDDED_PAIRS of
 // tools/train_py/nca_lab/solvers.py (tests/ts/pairs.test.ts compares them with
 // tests/fixtures/adaptive.json). One set of stages gives two solutions; the higher-order
 // one (b) is carried on, dt * sum_i e_i k_i with e = b - b_hat estimates the local error.
-
-export const PAIR_NAMES = ['bs3', 'dopri5'] as const;
-export type PairName = (typeof PAIR_NAMES)[number];
-
-/** Every solver an engine runs: the fixed-step tableaux, then the adaptive pairs. */
-export const ENGINE_SOLVERS = [...SOLVER_NAMES, ...PAIR_NAMES] as const;
-export type EngineSolver = SolverName | PairName;
-
-export function isPairName(v: unknown): v is PairName {
-  return typeof v === 'string' && (PAIR_NAMES as readonly string[]).includes(v);
-}
-
-export function isEngineSolver(v: unknown): v is EngineSolver {
-  return typeof v === 'string' && (ENGINE_SOLVERS as readonly string[]).includes(v);
-}
 
 export interface EmbeddedPair {
   readonly name: PairName;

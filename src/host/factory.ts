@@ -1,15 +1,15 @@
+import { CpuEngine } from '../cpu/cpu-engine.js';
+import type { EngineOptions, NcaEngine } from '../engine/engine.js';
+import { OnnxMissingError } from '../errors.js';
+import { defaultGpu } from '../gpu/device.js';
+import { GpuEngine, type GpuEngineOptions } from '../gpu/gpu-engine.js';
+import type { LoadedModel } from '../model/load.js';
 import { type BackendPreference, chooseBackend, leaseSharedDevice } from './backend.js';
-import { CpuEngine } from './cpu/cpu-engine.js';
-import type { EngineOptions, NcaEngine } from './engine.js';
-import { OnnxMissingError } from './errors.js';
-import { defaultGpu } from './gpu/device.js';
-import { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
-import type { LoadedModel } from './load.js';
 
 export interface CreateEngineOptions extends GpuEngineOptions {
   /**
    * 'auto' (default): WebGPU on a hardware adapter, else the CPU engine (no WebGPU, no
-   * adapter, or a software fallback adapter; src/backend.ts). 'webgpu' and 'cpu' force one.
+   * adapter, or a software fallback adapter; src/host/backend.ts). 'webgpu' and 'cpu' force one.
    */
   readonly backend?: BackendPreference;
 }

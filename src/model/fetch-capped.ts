@@ -1,4 +1,4 @@
-import { FileTooLargeError, ModelFetchError, NcaError } from './errors.js';
+import { FileTooLargeError, ModelFetchError, NcaError } from '../errors.js';
 
 // Every file the runtime and the demo read (model.json, field.onnx, thumbnails, manifests)
 // comes through here: the declared Content-Length is checked first, then the body is read as

@@ -1,10 +1,12 @@
 // The Butcher tableaux of every solver, identical to tools/train_py/nca_lab/solvers.py
 // (tests/ts/tableaux.test.ts compares them with tests/fixtures/tableaux.json).
 
-import type { PairName } from './pairs.js';
+import type { PairName, SolverName } from './names.js';
+
+export { isSolverName, SOLVER_NAMES, type SolverName } from './names.js';
 
 export interface Tableau {
-  /** A fixed-step solver, or an embedded pair's propagated solution (src/pairs.ts). */
+  /** A fixed-step solver, or an embedded pair's propagated solution (src/solvers/pairs.ts). */
   readonly name: SolverName | PairName;
   /** Strictly lower triangular, stages x stages. */
   readonly a: readonly (readonly number[])[];
@@ -14,13 +16,6 @@ export interface Tableau {
   readonly c: readonly number[];
   /** Classical order of accuracy. */
   readonly order: number;
-}
-
-export const SOLVER_NAMES = ['euler', 'heun', 'midpoint', 'ralston', 'ssprk3', 'rk4'] as const;
-export type SolverName = (typeof SOLVER_NAMES)[number];
-
-export function isSolverName(v: unknown): v is SolverName {
-  return typeof v === 'string' && (SOLVER_NAMES as readonly string[]).includes(v);
 }
 
 function tableau(name: SolverName, rows: readonly (readonly number[])[], b: readonly number[], order: number): Tableau {

@@ -1,4 +1,4 @@
-import { ModelRangeError, ModelTypeError } from './errors.js';
+import { ModelRangeError, ModelTypeError } from '../errors.js';
 
 // Small typed accessors for untrusted JSON: each failure names the JSON path.
 

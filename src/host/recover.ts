@@ -1,8 +1,8 @@
+import { DeviceLostError, NoAdapterError, WebGPUUnavailableError } from '../errors.js';
+import { defaultGpu } from '../gpu/device.js';
+import type { LoadedModel } from '../model/load.js';
 import { forgetFailedProbe } from './backend.js';
-import { DeviceLostError, NoAdapterError, WebGPUUnavailableError } from './errors.js';
 import { type AnyEngine, type CreateEngineOptions, createEngine } from './factory.js';
-import { defaultGpu } from './gpu/device.js';
-import type { LoadedModel } from './load.js';
 import { delayBefore, type RecoveryPlan } from './recovery-policy.js';
 
 // After a device loss: a new engine for the same model and settings, on a fresh shared

@@ -1,5 +1,5 @@
+import { EngineConfigError } from '../errors.js';
 import type { RenderView } from './engine.js';
-import { EngineConfigError } from './errors.js';
 
 /** Checks a view against the channel count; returns the first channel it shows. */
 export function viewChannel(view: RenderView, channels: number): number {

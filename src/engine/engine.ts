@@ -1,5 +1,5 @@
-import type { AdaptiveStats, Tolerance } from './controller.js';
-import type { EngineSolver } from './pairs.js';
+import type { AdaptiveStats, Tolerance } from '../solvers/controller.js';
+import type { EngineSolver } from '../solvers/pairs.js';
 import type { ScalarOrMap } from './params.js';
 
 // The API both engines implement (once, in engine-core.ts), so a page or widget can hold either one.

@@ -1,5 +1,5 @@
-import { WebGPUUnavailableError } from './errors.js';
-import { type AcquiredDevice, acquireDevice, defaultGpu } from './gpu/device.js';
+import { WebGPUUnavailableError } from '../errors.js';
+import { type AcquiredDevice, acquireDevice, defaultGpu } from '../gpu/device.js';
 
 // Which engine runs, and the one GPUDevice that every engine of a page shares (the demo's
 // two comparison engines, every <noise-nca> element, any app's engines). createEngine uses

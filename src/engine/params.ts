@@ -1,4 +1,4 @@
-import { EngineConfigError } from './errors.js';
+import { EngineConfigError } from '../errors.js';
 
 /** A scalar, or a per-pixel map of H x W values (row-major, y down). */
 export type ScalarOrMap = number | Float32Array;

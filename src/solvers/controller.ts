@@ -1,4 +1,4 @@
-import { EngineConfigError, StepSizeTooSmallError } from './errors.js';
+import { EngineConfigError, StepSizeTooSmallError } from '../errors.js';
 import type { EmbeddedPair } from './pairs.js';
 
 // The step-size controller of the adaptive solvers, the same as solvers.Controller and
@@ -59,7 +59,7 @@ export interface Decision {
   readonly accepted: boolean;
 }
 
-/** Chooses every attempt's step size from the error norms (the driver, src/adaptive.ts, runs it). */
+/** Chooses every attempt's step size from the error norms (the driver, src/solvers/adaptive.ts, runs it). */
 export interface StepSizer {
   /** The step size of the next attempt, exactly as the state sees it (float32), or undefined before the first. */
   next(): number | undefined;

@@ -1,12 +1,12 @@
+import { ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from '../errors.js';
+import { isSolverName, SOLVER_NAMES } from '../solvers/tableaux.js';
 import { decodeFloat32 } from './base64.js';
-import { ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from './errors.js';
 import { checkFileRef, MAX_FILE_REF_CHARS } from './file-ref.js';
 import { asArray, asInteger, asNumber, asObject, asString, type JsonObject } from './json-read.js';
-import { isSolverName, SOLVER_NAMES } from './tableaux.js';
 
 /**
  * The reader's caps: anything larger is refused before it is decoded. The byte caps apply
- * before a body is read (src/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
+ * before a body is read (src/model/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
  * holds the Python exporter to the same numbers, so it writes no file the loader refuses.
  */
 export const MODEL_LIMITS = {
@@ -72,7 +72,7 @@ export interface NcaModel {
   readonly b1: Float32Array;
   /** [channels, hidden] row-major. */
   readonly w2: Float32Array;
-  /** References relative to model.json (checked by src/file-ref.ts); onnxSha256 is field.onnx's SHA-256, lowercase hex. */
+  /** References relative to model.json (checked by src/model/file-ref.ts); onnxSha256 is field.onnx's SHA-256, lowercase hex. */
   readonly files: { readonly onnx?: string; readonly onnxSha256?: string; readonly thumbnail?: string };
   readonly training?: TrainingInfo;
 }

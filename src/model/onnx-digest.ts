@@ -1,6 +1,6 @@
 import { sha256 } from '@noble/hashes/sha2.js';
 import { bytesToHex } from '@noble/hashes/utils.js';
-import { OnnxDigestError } from './errors.js';
+import { OnnxDigestError } from '../errors.js';
 
 // files.onnx_sha256 against the fetched field.onnx. @noble/hashes rather than crypto.subtle,
 // which exists only in secure contexts: a demo served over plain http from a LAN address

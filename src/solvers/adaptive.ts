@@ -1,5 +1,5 @@
+import { StepSizeTooSmallError } from '../errors.js';
 import { type StepSizer, startingDt, type Tolerance } from './controller.js';
-import { StepSizeTooSmallError } from './errors.js';
 import type { EmbeddedPair } from './pairs.js';
 
 /**

@@ -1,14 +1,14 @@
-import { type AdaptiveBackend, advanceAdaptive } from './adaptive.js';
-import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type Tolerance } from './controller.js';
+import { EngineConfigError, EngineDestroyedError, ModelRangeError } from '../errors.js';
+import type { NcaModel } from '../model/model.js';
+import { type AdaptiveBackend, advanceAdaptive } from '../solvers/adaptive.js';
+import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type Tolerance } from '../solvers/controller.js';
+import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from '../solvers/pairs.js';
+import { planPair, planStep, type StepPlan } from '../solvers/solver.js';
+import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from '../solvers/tableaux.js';
 import type { DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
 import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
-import { EngineConfigError, EngineDestroyedError, ModelRangeError } from './errors.js';
 import { Emitter } from './events.js';
-import type { NcaModel } from './model.js';
-import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from './pairs.js';
 import { checkFinite, checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
-import { planPair, planStep, type StepPlan } from './solver.js';
-import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from './tableaux.js';
 
 /**
  * The model's training solver; Euler when the model does not say (an imported checkpoint).

@@ -1,4 +1,4 @@
-import { FileReferenceError } from './errors.js';
+import { FileReferenceError } from '../errors.js';
 
 // The one check of a file reference (files.onnx, files.thumbnail, a manifest's path and
 // thumbnail): a file inside the referring file's folder, on its origin. URL parsing is

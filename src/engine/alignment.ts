@@ -1,4 +1,4 @@
-import { EngineConfigError } from './errors.js';
+import { EngineConfigError } from '../errors.js';
 import type { ScalarOrMap } from './params.js';
 
 // The perception angle map of docs/method.md ("Rotation and alignment of the perception"):
