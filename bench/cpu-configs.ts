@@ -4,14 +4,14 @@ import type { SolverName } from '../src/solvers/tableaux.js';
 
 // The CPU engine configurations `npm run bench` compares, interleaved (measure.ts):
 // today's engine with one and with two wasm threads, and the engine as it was before
-// issue 11 (bench/legacy-cpu/). onnxruntime-web fixes its thread count once per page (or
+// the rewrite (bench/legacy-cpu/). onnxruntime-web fixes its thread count once per page (or
 // process), so in Chromium each configuration runs in a page of its own (cpu-page.html).
 
 export const CPU_CONFIGS = ['before', 'threads1', 'threads2'] as const;
 export type CpuConfig = (typeof CPU_CONFIGS)[number];
 
 export const CPU_CONFIG_ROWS: Record<CpuConfig, string> = {
-  before: 'ours: CPU engine before #11 (ORT all-in-one, 1 thread)',
+  before: 'ours: legacy CPU engine (ORT all-in-one, 1 thread)',
   threads1: 'ours: CPU engine (ORT wasm build, 1 thread)',
   threads2: 'ours: CPU engine (ORT wasm build, 2 threads)',
 };

@@ -1,7 +1,7 @@
 // `npm run bench`: steps/s of our WGSL engine, onnxruntime-web's WebGPU and wasm
 // backends, and our CPU engine, for Euler, Heun and RK4 on 64/128/256 grids; in Node
 // (our engines) and headless Chromium (all four). The CPU engine is timed in three
-// configurations (one thread, two threads, and the engine before issue 11), interleaved
+// configurations (one thread, two threads, and the legacy engine), interleaved
 // in slices so that other load on the machine hits them alike. A script, not a test.
 //   --node-only, --browser-only, --cpu-only (only the CPU engine comparison),
 //   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 9)
@@ -90,9 +90,9 @@ function printTable(rows, adapters) {
   for (const n of notes) console.log(`  note: ${n}`);
   console.log(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
   for (const line of threadLines) console.log(`  ${line}`);
-  console.log('  CPU engine rows: the median of interleaved slices. Against the engine before #11, same run: the median');
+  console.log('  CPU engine rows: the median of interleaved slices. Against the legacy engine, same run: the median');
   console.log('  of the per-round ratios (adjacent slices, so under the same load; interquartile range), and the ratio of best slices:');
-  const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('before #11'));
+  const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('legacy CPU engine'));
   for (const env of ['node', 'chromium']) {
     for (const b of before(env)) {
       const now = rows.filter((r) => r.env === env && r.engine.startsWith('ours: CPU engine (') && r.size === b.size && r.solver === b.solver);
@@ -106,12 +106,12 @@ function printTable(rows, adapters) {
       if (parts.length) console.log(`    ${env} ${b.solver}@${b.size}: ${parts.join('; ')}`);
     }
   }
-  // Issue 11's reference figures (steps/s at 128 px before it, chromium): a fixed yardstick,
+  // The pre-rewrite reference figures (steps/s at 128 px before it, chromium): a fixed yardstick,
   // fair only on the machine and load they were measured under.
   const REFERENCE = { euler: 67, rk4: 16 };
   for (const [solver, ref] of Object.entries(REFERENCE)) {
     const now = rows.filter((r) => r.env === 'chromium' && r.engine.startsWith('ours: CPU engine (') && r.size === 128 && r.solver === solver);
-    for (const r of now) console.log(`  chromium ${solver}@128 vs issue 11's ${ref} steps/s: ${r.engine.replace(/^ours: /, '')} ${(r.stepsPerSecond / ref).toFixed(2)}x`);
+    for (const r of now) console.log(`  chromium ${solver}@128 vs the pre-rewrite ${ref} steps/s: ${r.engine.replace(/^ours: /, '')} ${(r.stepsPerSecond / ref).toFixed(2)}x`);
   }
   for (const size of sizes) {
     for (const solver of ['euler', 'heun', 'rk4']) {

@@ -8,7 +8,7 @@
 # the zoo again from nothing costs about 15 minutes of CPU per model: committed, the study
 # resumes on a fresh machine as the training does.
 #
-# The same models also run under dopri5 (the exact flow, issue 12; rtol 1e-3, atol 1e-6) with the
+# The same models also run under dopri5 (the exact flow; rtol 1e-3, atol 1e-6) with the
 # same horizon, window, runs and grid, cached in EXACT_DIR; the tables gain its "exact dopri5"
 # columns and the exact_flow table. training.md and training.csv record what the models cost to
 # train (nca-training-summary); stiffness.md and stiffness.csv the eigenvalues of each model's

@@ -19,7 +19,7 @@ export const BENCH_SOLVERS = Object.keys(EVALS_PER_STEP) as BenchSolver[];
  * FLOP per cell of one field evaluation f(s) = W2 . relu(W1 . perc(s) + b1), multiply and add
  * counted apart: W1 is 2 * 4C * hidden, W2 is 2 * hidden * C, bias and ReLU 2 * hidden, and the
  * four 3x3 stencils (identity, Sobel x and y, Laplacian) about 40 per channel. For the golden
- * model (C = 12, hidden = 96) this is 12,192: the ~12.2 kFLOP of issue 11. The stage
+ * model (C = 12, hidden = 96) this is 12,192: the ~12.2 kFLOP counted for the CPU engine's rewrite. The stage
  * combinations of multi-stage solvers are memory traffic and not counted.
  */
 export function fieldFlopsPerCell(channels: number, hidden: number): number {

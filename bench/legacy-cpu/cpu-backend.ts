@@ -1,4 +1,4 @@
-// The CPU engine as it was before issue 11 (src/cpu/ at commit 49ba14b): onnxruntime-web's
+// The legacy CPU engine, as it was before its rewrite (src/cpu/ at commit 49ba14b): onnxruntime-web's
 // all-in-one build (its 29.5 MB .wasm, WebGPU backend included), one thread, a new input
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it
@@ -61,7 +61,7 @@ export class LegacyCpuBackend implements EngineBackend {
     this.field.setInverseSpacing(inverse(dx, 'dx'), inverse(dy, 'dy'));
   }
 
-  // Not part of the engine before issue 11: added with the angle input of field.onnx
+  // Not part of the legacy engine: added with the angle input of field.onnx
   // (docs/method.md, "Rotation and alignment of the perception"), fed as today's engine feeds it.
   setAngle(angle: ScalarOrMap): void {
     this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
@@ -106,7 +106,7 @@ export class LegacyCpuBackend implements EngineBackend {
     ctx.drawImage(scratch, 0, 0, canvas.width, canvas.height);
   }
 
-  // The engine before issue 11 had no adaptive solvers; the benchmark runs fixed-step ones only.
+  // The engine before the CPU engine's rewrite had no adaptive solvers; the benchmark runs fixed-step ones only.
   attempt(): Promise<number> {
     return Promise.reject(new EngineConfigError('solver', 'the legacy CPU engine has no adaptive solvers'));
   }

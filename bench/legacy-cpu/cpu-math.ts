@@ -1,4 +1,4 @@
-// The CPU engine as it was before issue 11 (src/cpu/ at commit 49ba14b): onnxruntime-web's
+// The legacy CPU engine, as it was before its rewrite (src/cpu/ at commit 49ba14b): onnxruntime-web's
 // all-in-one build (its 29.5 MB .wasm, WebGPU backend included), one thread, a new input
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it

@@ -1,4 +1,4 @@
-// The CPU engine as it was before issue 11 (src/cpu/ at commit 49ba14b): onnxruntime-web's
+// The legacy CPU engine, as it was before its rewrite (src/cpu/ at commit 49ba14b): onnxruntime-web's
 // all-in-one build (its 29.5 MB .wasm, WebGPU backend included), one thread, a new input
 // tensor per field evaluation, the result copied into a preallocated k, and the plain
 // combination loop. Kept only for the "before" rows of `npm run bench`, which times it
@@ -62,7 +62,7 @@ export class LegacyOrtField {
     this.invDy = new this.ort.Tensor('float32', invDy, dims(invDy));
   }
 
-  /** The perception angle input that field.onnx gained after issue 11: length 1 or H x W, as src/cpu/ort-field.ts feeds it. */
+  /** The perception angle input that field.onnx gained after the CPU engine's rewrite: length 1 or H x W, as src/cpu/ort-field.ts feeds it. */
   setAngle(angle: Float32Array): void {
     const [, , h, w] = this.shape;
     this.angle = new this.ort.Tensor('float32', angle, angle.length === 1 ? [1, 1, 1, 1] : [1, 1, h, w]);

@@ -1,7 +1,7 @@
 import { expect, type Page, test } from '@playwright/test';
 import { autocorrelation, captureErrors, demoPixels, hook, MODEL_URL, openDemo, setRange, WIDGET_PAGE } from './helpers.js';
 
-// The adaptive solvers in the demo (issue 12, part 3): dopri5 next to a fixed-step solver in
+// The adaptive solvers in the demo: dopri5 next to a fixed-step solver in
 // the comparison view, its tolerance control and its live readout of the accepted dt and the
 // rejected steps.
 

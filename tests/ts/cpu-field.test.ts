@@ -8,7 +8,7 @@ import type { Term } from '../../src/solvers/solver.js';
 import { SOLVER_NAMES } from '../../src/solvers/tableaux.js';
 import { loadGolden, sameBits, stateAfter } from './helpers/fixtures.js';
 
-// The CPU engine's field and stage arithmetic after issue 11: thread planning, the unrolled
+// The CPU engine's field and stage arithmetic after the CPU engine's rewrite: thread planning, the unrolled
 // stage combinations (the same bits as the plain loop), and the engine as a whole giving
 // the same bits as the engine before it (bench/legacy-cpu/, onnxruntime-web's Node build).
 // Threads themselves need a cross-origin isolated page: tests/e2e/cpu-threads.spec.ts.
@@ -110,7 +110,7 @@ describe('the field', () => {
   });
 });
 
-describe('the engine against the engine before issue 11', () => {
+describe('the engine against the legacy engine', () => {
   const golden = loadGolden();
   const dtMap = Float32Array.from({ length: 40 * 24 }, (_, i) => 0.2 + (i % 5) * 0.15);
   it.each(SOLVER_NAMES.map((s) => [s] as const))('%s: bit-identical states (dt 0.5, and a dt map with dx 1.5)', async (solver) => {

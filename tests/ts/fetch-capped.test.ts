@@ -4,7 +4,7 @@ import { FileTooLargeError, ModelFetchError } from '../../src/errors.js';
 import { fetchCapped } from '../../src/model/fetch-capped.js';
 import { endless, startServer, type TestServer } from './helpers/http-server.js';
 
-// Issue 10, part 4: bodies are read as a stream under a cap, after the declared length is
+// bodies are read as a stream under a cap, after the declared length is
 // checked, against a real HTTP server (node:http) through the platform's fetch.
 
 const CAP = 64 * 1024;

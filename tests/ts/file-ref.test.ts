@@ -9,7 +9,7 @@ import { parseModelText } from '../../src/model/model.js';
 import { FIXTURES } from './helpers/fixtures.js';
 import { startServer, type TestServer } from './helpers/http-server.js';
 
-// Issue 10, part 3: a model file reference (files.onnx, files.thumbnail, a manifest's path and
+// a model file reference (files.onnx, files.thumbnail, a manifest's path and
 // thumbnail) names a file inside its folder on its origin, whatever tricks URL parsing allows.
 
 const BASE = 'https://models.example/zoo/bubbly/model.json';

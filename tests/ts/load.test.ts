@@ -12,7 +12,7 @@ import { startServer, type TestServer } from './helpers/http-server.js';
 import { referenceField } from './helpers/reference.js';
 
 // loadModel over a real HTTP server: field.onnx is bound to model.json by files.onnx_sha256
-// and checked to be the field graph of model.json's weights (issue 10, part 2), every file is
+// and checked to be the field graph of model.json's weights, every file is
 // read under its cap (part 4), and an unknown training solver is refused at load (part 11).
 
 const ROOT = join(import.meta.dirname, '..', '..');

@@ -14,7 +14,7 @@ import { maxAbsDiff } from './helpers/fixtures.js';
 import { startServer, type TestServer } from './helpers/http-server.js';
 import { referenceField } from './helpers/reference.js';
 
-// Issue 10, part 12: deterministic, seeded mutations of a shipped model (model.json and
+// deterministic, seeded mutations of a shipped model (model.json and
 // field.onnx) through the real loader over HTTP. Every case either loads into a model that
 // validates, whose field.onnx (when it has one) computes model.json's field, or throws one of
 // the runtime's typed errors: never a TypeError, RangeError or other raw exception, never a hang.

@@ -3,8 +3,8 @@
 a deterministic function of them (onnx_field.py), so every step either checks a file against the
 weights or rebuilds it from them. Two changes came within version 1:
 
-- files.onnx_sha256 (issue 10): recorded when field.onnx is exactly the current graph of the weights;
-- the angle input of field.onnx (issue 12): a field.onnx that is exactly the pre-angle graph of the
+- files.onnx_sha256: recorded when field.onnx is exactly the current graph of the weights;
+- the angle input of field.onnx: a field.onnx that is exactly the pre-angle graph of the
   weights (or is a pre-angle graph and matches the digest model.json records, which binds it to
   these weights) is rebuilt with the angle input, and its digest updated.
 

@@ -1,7 +1,7 @@
 """What training cost: one row per model from its model.json's training record (solver, size,
 iterations, final loss, wall seconds), and the totals per training solver, as CSV and Markdown.
 The zoo's study (scripts/study-zoo.sh) writes it next to its tables, so the compute time behind
-them is on record (issue 7)."""
+them is on record."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The adaptive test solvers (issue 12, parts 1 and 2): embedded pairs run by the tableau executor,
+"""The adaptive test solvers: embedded pairs run by the tableau executor,
 the error norm and the step-size controller; their evaluation (nca-eval, nca-study), its cache
 key, batching, rows and the exact-flow tables; the golden fixture for the TypeScript engines."""
 

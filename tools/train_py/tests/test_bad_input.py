@@ -118,7 +118,7 @@ def test_training_refuses_a_model_outside_the_loader_limits(textures_dir, tmp_pa
             train(replace(base, **change))
 
 
-# --- every CLI error is one line and exit 2 (part 7 of issue 10) ----------------------------------
+# --- every CLI error is one line and exit 2 ----------------------------------
 
 
 def _huge_png(path: Path) -> Path:

@@ -1,4 +1,4 @@
-"""The evaluation cache (issue 10, part 9): results are reused only for the same weights, target
+"""The evaluation cache: results are reused only for the same weights, target
 image content, loss, training labels and settings, never by folder name; partials are written
 atomically; a corrupt partial is named in a warning, discarded and recomputed."""
 

@@ -1,4 +1,4 @@
-"""One contract for both sides (issue 10, part 5): the limits the TypeScript loader enforces are the
+"""One contract for both sides: the limits the TypeScript loader enforces are the
 ones the Python reader and every exporter enforce, and no exporter writes a file the loader
 refuses (NaN included, which is not JSON)."""
 

@@ -1,4 +1,4 @@
-"""files.onnx_sha256 (issue 10, part 2): every export records field.onnx's SHA-256, the reader checks
+"""files.onnx_sha256: every export records field.onnx's SHA-256, the reader checks
 its form and the file references' grammar, and the size caps hold for every file the exporter writes.
 The migration of older folders is tested in test_migrate.py."""
 
