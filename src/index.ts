@@ -11,14 +11,13 @@ export { pcg, seededState, seededValue } from './engine/noise.js';
 export type { ScalarOrMap } from './engine/params.js';
 export { stateToRgba } from './engine/render-rgba.js';
 export * from './errors.js';
-export { acquireDevice } from './gpu/device.js';
+export { acquireDevice, type DeviceLease } from './gpu/device.js';
 export { GpuEngine, type GpuEngineOptions } from './gpu/gpu-engine.js';
 export {
   BACKEND_PREFERENCES,
   type BackendChoice,
   type BackendPreference,
   chooseBackend,
-  type DeviceLease,
   forgetFailedProbe,
   isBackendPreference,
   leaseSharedDevice,
@@ -26,9 +25,9 @@ export {
 export { type AnyEngine, type CreateEngineOptions, createEngine } from './host/factory.js';
 export { type Recovered, recreateEngine } from './host/recover.js';
 export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './host/recovery-policy.js';
-export { type Fetch, fetchCapped } from './model/fetch-capped.js';
+export { type Fetch, fetchCapped } from './load/fetch-capped.js';
+export { type LoadedModel, loadModel, ModelFetchError } from './load/load.js';
 export { resolveFileRef } from './model/file-ref.js';
-export { type LoadedModel, loadModel, ModelFetchError } from './model/load.js';
 export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model/model.js';
 export { type AdaptiveStats, CONTROLLER, DEFAULT_TOLERANCE, type Tolerance } from './solvers/controller.js';
 export { type EmbeddedPair, ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIR_NAMES, PAIRS, type PairName } from './solvers/pairs.js';

@@ -1,6 +1,6 @@
 import { fetchCapped, MODEL_LIMITS } from '../../src/index.js';
 
-// The picker's thumbnails come through the capped fetch (src/model/fetch-capped.ts), not a plain
+// The picker's thumbnails come through the capped fetch (src/load/fetch-capped.ts), not a plain
 // <img src>, which reads a file of any size. Each is fetched when its card first nears the
 // viewport, as loading="lazy" would. Only PNG and JPEG bytes are shown, as a blob of that
 // type: a blob URL has the page's origin, so an SVG (which can script when opened) never

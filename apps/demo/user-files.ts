@@ -1,7 +1,7 @@
 import type { Fetch } from '../../src/index.js';
 
 // The files of a model the user gives the demo (dropped on the page or picked with a file
-// dialog), served to loadModel (src/model/load.ts) by a fetch function over them under a made-up
+// dialog), served to loadModel (src/load/load.ts) by a fetch function over them under a made-up
 // https base URL. loadModel then applies every check of a bundled model unchanged: the byte
 // caps, the file-reference grammar (a data: or blob: URL could not be a base: it has no
 // folder), field.onnx's digest and its graph. The .invalid domain never resolves, and the

@@ -9,7 +9,7 @@ import { droppedFiles, type GivenFile, givenFilesFetch, givenModels, inputFiles,
 
 // Bring your own model: a folder written by nca-export (dropped on the page, or its files or
 // folder picked in a dialog) or the URL of a model.json joins the picker as a card marked
-// "yours", until the page is reloaded. Each goes through loadModel (src/model/load.ts) exactly as
+// "yours", until the page is reloaded. Each goes through loadModel (src/load/load.ts) exactly as
 // a bundled model does (the given files through a fetch over them, user-files.ts); the
 // validated model is kept and handed to the engines (panels.ts), so nothing is read twice.
 // A refused model leaves the picker as it was, with the typed error shown by the controls.

@@ -17,6 +17,13 @@ export interface AcquiredDevice {
 }
 
 /** Requests an adapter and a device with the storage limits the engine can use. */
+/** A use of the page's shared device (src/host/backend.ts leases it); release() gives it back (idempotent). */
+export interface DeviceLease {
+  readonly device: GPUDevice;
+  readonly adapterName: string;
+  release(): void;
+}
+
 export async function acquireDevice(gpu: GPU | undefined = defaultGpu(), label = 'nca device'): Promise<AcquiredDevice> {
   if (!gpu) throw new WebGPUUnavailableError('WebGPU is not available (no navigator.gpu)');
   let adapter: GPUAdapter | null;

@@ -2,11 +2,11 @@ import type { DeviceLostEvent, DivergedEvent, GpuErrorEvent, RenderView } from '
 import type { EngineBackend } from '../engine/engine-core.js';
 import type { ScalarOrMap } from '../engine/params.js';
 import { DeviceLostError, EngineConfigError } from '../errors.js';
-import type { DeviceLease } from '../host/backend.js';
 import type { NcaModel } from '../model/model.js';
 import { PAIRS } from '../solvers/pairs.js';
 import { runAttempt, runSteps, type StepBackend, type StepPlan } from '../solvers/solver.js';
 import { TABLEAUX } from '../solvers/tableaux.js';
+import type { DeviceLease } from './device.js';
 import { CheckKernel } from './kernels/check.js';
 import { CombineKernel } from './kernels/combine.js';
 import type { KBuffer, KernelContext } from './kernels/context.js';

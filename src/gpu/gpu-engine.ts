@@ -1,8 +1,8 @@
 import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine/engine.js';
 import { EngineCore } from '../engine/engine-core.js';
 import { checkGrid } from '../engine/params.js';
-import type { DeviceLease } from '../host/backend.js';
 import type { NcaModel } from '../model/model.js';
+import type { DeviceLease } from './device.js';
 import { acquireDevice } from './device.js';
 import { GpuBackend, type GpuHooks } from './gpu-backend.js';
 import type { Tunables } from './pipelines.js';

@@ -1,5 +1,5 @@
 import { WebGPUUnavailableError } from '../errors.js';
-import { type AcquiredDevice, acquireDevice, defaultGpu } from '../gpu/device.js';
+import { type AcquiredDevice, acquireDevice, type DeviceLease, defaultGpu } from '../gpu/device.js';
 
 // Which engine runs, and the one GPUDevice that every engine of a page shares (the demo's
 // two comparison engines, every <noise-nca> element, any app's engines). createEngine uses
@@ -28,13 +28,6 @@ export interface BackendChoice {
   readonly backend: 'webgpu' | 'cpu';
   /** One line for the page: which engine runs and why. */
   readonly reason: string;
-}
-
-/** A use of the shared device; release() gives it back (idempotent). */
-export interface DeviceLease {
-  readonly device: GPUDevice;
-  readonly adapterName: string;
-  release(): void;
 }
 
 /** why: one line for the page; error: the typed error (WebGPUUnavailableError, NoAdapterError) to rethrow. */

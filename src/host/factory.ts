@@ -3,7 +3,7 @@ import type { EngineOptions, NcaEngine } from '../engine/engine.js';
 import { OnnxMissingError } from '../errors.js';
 import { defaultGpu } from '../gpu/device.js';
 import { GpuEngine, type GpuEngineOptions } from '../gpu/gpu-engine.js';
-import type { LoadedModel } from '../model/load.js';
+import type { LoadedModel } from '../load/load.js';
 import { type BackendPreference, chooseBackend, leaseSharedDevice } from './backend.js';
 
 export interface CreateEngineOptions extends GpuEngineOptions {

@@ -1,6 +1,6 @@
 import { DeviceLostError, NoAdapterError, WebGPUUnavailableError } from '../errors.js';
 import { defaultGpu } from '../gpu/device.js';
-import type { LoadedModel } from '../model/load.js';
+import type { LoadedModel } from '../load/load.js';
 import { forgetFailedProbe } from './backend.js';
 import { type AnyEngine, type CreateEngineOptions, createEngine } from './factory.js';
 import { delayBefore, type RecoveryPlan } from './recovery-policy.js';

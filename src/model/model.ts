@@ -6,7 +6,7 @@ import { asArray, asInteger, asNumber, asObject, asString, type JsonObject } fro
 
 /**
  * The reader's caps: anything larger is refused before it is decoded. The byte caps apply
- * before a body is read (src/model/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
+ * before a body is read (src/load/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
  * holds the Python exporter to the same numbers, so it writes no file the loader refuses.
  */
 export const MODEL_LIMITS = {

@@ -4,7 +4,7 @@ import { describe, expect, it } from 'vitest';
 import { givenFilesFetch, givenModels, LOCAL_FILES_ORIGIN, UserModelError } from '../../apps/demo/user-files.js';
 import { userEntry } from '../../apps/demo/user-models.js';
 import { FileReferenceError, FileTooLargeError, ModelFetchError, OnnxDigestError } from '../../src/errors.js';
-import { loadModel } from '../../src/model/load.js';
+import { loadModel } from '../../src/load/load.js';
 
 // A model the user gives the demo as files goes through loadModel unchanged, by a fetch
 // over the files under a made-up https folder (apps/demo/user-files.ts): the same model as

@@ -1,7 +1,7 @@
 import { gzipSync } from 'node:zlib';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { FileTooLargeError, ModelFetchError } from '../../src/errors.js';
-import { fetchCapped } from '../../src/model/fetch-capped.js';
+import { fetchCapped } from '../../src/load/fetch-capped.js';
 import { endless, startServer, type TestServer } from './helpers/http-server.js';
 
 // bodies are read as a stream under a cap, after the declared length is

@@ -5,12 +5,12 @@ import { afterAll, describe, expect, it } from 'vitest';
 import { loadOrt, OrtField } from '../../src/cpu/ort-field.js';
 import { seededState } from '../../src/engine/noise.js';
 import { OnnxGraphError } from '../../src/errors.js';
-import { checkFieldOnnx } from '../../src/model/onnx/field-onnx-check.js';
-import { BYTES, FIXED32, readFields, text, type WireField } from '../../src/model/onnx/protobuf.js';
+import { checkFieldOnnx } from '../../src/onnx/field-onnx-check.js';
+import { BYTES, FIXED32, readFields, text, type WireField } from '../../src/onnx/protobuf.js';
 import { FIXTURES, loadGolden, maxAbsDiff, sameBits } from './helpers/fixtures.js';
 import { append, concat, encodeField, field, rewrite } from './helpers/protobuf-writer.js';
 
-// field.onnx against model.json (src/model/onnx/field-onnx-check.ts), on variants of the exported
+// field.onnx against model.json (src/onnx/field-onnx-check.ts), on variants of the exported
 // golden field.onnx built field by field: every change that alters what onnxruntime computes,
 // or makes it read anything but the file, is refused; re-encodings that protobuf allows and
 // that compute the same field pass, and onnxruntime gives the same values for them.

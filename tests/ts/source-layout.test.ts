@@ -70,12 +70,38 @@ describe('source layout', () => {
     }
   });
 
+  it("src/'s folders depend on each other without a cycle", () => {
+    const folder = (f: string): string => name(f).split('/').slice(0, 2).join('/').replace(/\.ts$/, '');
+    const edges = new Map<string, Set<string>>();
+    for (const f of all.filter((p) => name(p).startsWith('src/'))) {
+      for (const g of graph.get(f) ?? []) {
+        if (folder(g) !== folder(f)) edges.set(folder(f), (edges.get(folder(f)) ?? new Set()).add(folder(g)));
+      }
+    }
+    const reaches = (from: string, to: string, seen = new Set<string>()): boolean => {
+      for (const n of edges.get(from) ?? []) {
+        if (n === to) return true;
+        if (seen.has(n)) continue;
+        seen.add(n);
+        if (reaches(n, to, seen)) return true;
+      }
+      return false;
+    };
+    const cycles = [...edges].flatMap(([a, bs]) => [...bs].filter((b) => reaches(b, a)).map((b) => `${a} <-> ${b}`));
+    expect(cycles).toEqual([]);
+  });
+
   it('cuts src/ by concern: no folder of more than 12 files, no loose file but the entry, the errors and the ambient types', () => {
     const runtime = all.filter((f) => name(f).startsWith('src/'));
     const perFolder = new Map<string, number>();
     for (const f of runtime) perFolder.set(dirname(name(f)), (perFolder.get(dirname(name(f))) ?? 0) + 1);
     for (const [folder, count] of perFolder) expect(count, folder).toBeLessThanOrEqual(12);
-    expect(runtime.filter((f) => dirname(name(f)) === 'src').map(name).sort()).toEqual(['src/errors.ts', 'src/index.ts']);
+    expect(
+      runtime
+        .filter((f) => dirname(name(f)) === 'src')
+        .map(name)
+        .sort(),
+    ).toEqual(['src/errors.ts', 'src/index.ts']);
   });
 
   it('the demo keeps no module-level mutable state', () => {

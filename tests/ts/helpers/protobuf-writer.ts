@@ -1,4 +1,4 @@
-import { BYTES, readFields, VARINT, type WireField } from '../../../src/model/onnx/protobuf.js';
+import { BYTES, readFields, VARINT, type WireField } from '../../../src/onnx/protobuf.js';
 
 // Test-only: re-encodes protobuf fields, to build field.onnx variants (an edited shape, an
 // extra node, data in float_data...) from a real exported file. Reading uses the runtime's

@@ -109,7 +109,7 @@ def _mlp() -> list[onnx.NodeProto]:
 
 
 def _angle_nodes(c: int) -> list[onnx.NodeProto]:
-    """The 39 nodes of the graph (src/model/onnx/field-graph.ts mirrors them one by one)."""
+    """The 39 nodes of the graph (src/onnx/field-graph.ts mirrors them one by one)."""
     return [
         *_raw(c),
         # per-pixel maps [N or 1, 1, 1, H*W or 1] of 1/dx, 1/dy and the angle

@@ -38,7 +38,7 @@ def test_python_limits_are_the_typescript_loaders():
     assert (ts["minNoiseLevel"], ts["maxNoiseLevel"]) == MODEL_LIMITS["noise_level"]
     assert ts["maxJsonChars"] == FILE_LIMITS["max_json_chars"]
     assert ts["maxNameChars"] == FILE_LIMITS["max_name_chars"]
-    # The byte caps src/model/fetch-capped.ts applies before reading a body.
+    # The byte caps src/load/fetch-capped.ts applies before reading a body.
     assert ts["maxJsonBytes"] == FILE_LIMITS["max_json_bytes"]
     assert ts["maxOnnxBytes"] == FILE_LIMITS["max_onnx_bytes"]
     assert ts["maxThumbnailBytes"] == FILE_LIMITS["max_thumbnail_bytes"]

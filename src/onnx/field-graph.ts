@@ -1,4 +1,4 @@
-import { LAPLACIAN_SPLITS, type NcaModel } from '../model.js';
+import { LAPLACIAN_SPLITS, type NcaModel } from '../model/model.js';
 import { FLOAT, INT64 } from './onnx-graph.js';
 
 // The field graph that tools/train_py/nca_lab/onnx_field.py builds for a model, node by node

@@ -1,4 +1,4 @@
-import { OnnxGraphError } from '../../errors.js';
+import { OnnxGraphError } from '../errors.js';
 import { BYTES, bytesOf, FIXED32, int64s, intOf, readFields, text, varints, type WireField } from './protobuf.js';
 
 // The parts of an ONNX ModelProto (onnx/onnx.proto) that the field-graph check reads

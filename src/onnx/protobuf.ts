@@ -1,4 +1,4 @@
-import { OnnxGraphError } from '../../errors.js';
+import { OnnxGraphError } from '../errors.js';
 
 // A minimal reader of the protocol-buffers wire format, for field.onnx (onnx-graph.ts), built
 // for hostile bytes: every length is checked against the bytes left, a varint is at most 10

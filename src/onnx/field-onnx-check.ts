@@ -1,9 +1,9 @@
-import { OnnxGraphError } from '../../errors.js';
-import type { NcaModel } from '../model.js';
+import { OnnxGraphError } from '../errors.js';
+import type { NcaModel } from '../model/model.js';
 import { type ExpectedGraph, type ExpectedIo, type ExpectedNode, type ExpectedTensor, expectedFieldGraph, IR_VERSION, OPSET } from './field-graph.js';
 import { FLOAT, type OnnxNode, type OnnxTensor, type OnnxValueInfo, parseOnnx } from './onnx-graph.js';
 
-// field.onnx against model.json, at load (src/model/load.ts): the graph must be exactly the field
+// field.onnx against model.json, at load (src/load/load.ts): the graph must be exactly the field
 // graph of model.json's model (field-graph.ts), its weights equal to model.json's bit for bit,
 // so the CPU engine runs the same model as the WebGPU engine, and a foreign, stale or corrupted
 // file is an OnnxGraphError before any engine exists rather than wrong pixels or a NaN

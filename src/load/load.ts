@@ -1,8 +1,8 @@
 import { ModelFetchError, ModelFormatError } from '../errors.js';
+import { resolveFileRef } from '../model/file-ref.js';
+import { MODEL_LIMITS, type NcaModel, parseModelText } from '../model/model.js';
+import { checkFieldOnnx } from '../onnx/field-onnx-check.js';
 import { type Fetch, fetchCapped } from './fetch-capped.js';
-import { resolveFileRef } from './file-ref.js';
-import { MODEL_LIMITS, type NcaModel, parseModelText } from './model.js';
-import { checkFieldOnnx } from './onnx/field-onnx-check.js';
 import { checkOnnxDigest } from './onnx-digest.js';
 
 /** A validated model plus the bytes of its field.onnx when it has one. */
@@ -17,7 +17,7 @@ export type { Fetch } from './fetch-capped.js';
 /**
  * Fetches and validates model.json, then its field.onnx (relative to model.json, same origin)
  * if listed, each under its MODEL_LIMITS byte cap. field.onnx must hash to files.onnx_sha256 and
- * be the field graph of model.json's weights (src/model/onnx/field-onnx-check.ts): every mismatch is a
+ * be the field graph of model.json's weights (src/onnx/field-onnx-check.ts): every mismatch is a
  * typed error here, never at an engine's first step.
  */
 export async function loadModel(modelUrl: string | URL, fetchFn: Fetch = (u) => fetch(u)): Promise<LoadedModel> {
