@@ -27,7 +27,7 @@
 # (default python3); TORCH_DEVICE (auto|cuda|cpu, default auto: the CPU, saying so, without
 # CUDA); CARRY (default .gpu-carry-wgsl); CARRIED_LOADER=1 uses the carried loader even where
 # the machine has one (to test that path).
-# Local test on SwiftShader (docs/typescript-runtime.md, "On a real GPU"):
+# Local test on SwiftShader (docs/benchmarks.md, "On a real GPU"):
 #   VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json SIZES="64 128" \
 #     PYTHON=tools/train_py/.venv/bin/python scripts/gpu/bench-wgsl.sh /tmp/bench-wgsl
 set -uo pipefail
