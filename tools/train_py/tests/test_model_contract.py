@@ -21,7 +21,7 @@ from conftest import REPO
 
 def _typescript_limits() -> dict[str, int]:
     """src/model/model.ts's MODEL_LIMITS object, read from the source (values: integer products)."""
-    text = (REPO / "src" / "model.ts").read_text()
+    text = (REPO / "src" / "model" / "model.ts").read_text()
     body = re.search(r"export const MODEL_LIMITS = \{(.*?)\} as const;", text, re.S)
     assert body, "MODEL_LIMITS not found in src/model/model.ts"
     limits = {}
@@ -43,7 +43,7 @@ def test_python_limits_are_the_typescript_loaders():
     assert ts["maxOnnxBytes"] == FILE_LIMITS["max_onnx_bytes"]
     assert ts["maxThumbnailBytes"] == FILE_LIMITS["max_thumbnail_bytes"]
     assert ts["maxManifestBytes"] == FILE_LIMITS["max_manifest_bytes"]
-    json_read = (REPO / "src" / "json-read.ts").read_text()
+    json_read = (REPO / "src" / "model" / "json-read.ts").read_text()
     assert f"maxLength = {FILE_LIMITS['max_string_chars']}" in json_read  # asString's default cap
 
 
