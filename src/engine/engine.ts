@@ -1,3 +1,4 @@
+import { DIVERGENCE_BOUND } from '../model/constants.generated.js';
 import type { AdaptiveStats, Tolerance } from '../solvers/controller.js';
 import type { EngineSolver } from '../solvers/pairs.js';
 import type { ScalarOrMap } from './params.js';
@@ -129,4 +130,4 @@ export interface NcaEngine {
 // Trained models keep every value in [-1, 1] (the overflow loss term); 10 is the bound the
 // Python evaluation uses (nca-eval --divergence-bound), so the browser calls divergence
 // what the study called divergence.
-export const DEFAULT_DIVERGENCE_BOUND = 10;
+export const DEFAULT_DIVERGENCE_BOUND: number = DIVERGENCE_BOUND;

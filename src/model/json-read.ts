@@ -1,4 +1,5 @@
 import { ModelRangeError, ModelTypeError } from '../errors.js';
+import { MODEL_LIMITS } from './constants.generated.js';
 
 // Small typed accessors for untrusted JSON: each failure names the JSON path.
 
@@ -13,7 +14,7 @@ export function asObject(v: unknown, field: string): JsonObject {
   return v;
 }
 
-export function asString(v: unknown, field: string, maxLength = 1024): string {
+export function asString(v: unknown, field: string, maxLength: number = MODEL_LIMITS.maxStringChars): string {
   if (typeof v !== 'string') throw new ModelTypeError(field, `expected a string, got ${describeValue(v)}`);
   if (v.length > maxLength) throw new ModelRangeError(field, `string of ${v.length} characters exceeds ${maxLength}`);
   return v;

@@ -1,52 +1,27 @@
 import { ModelFormatError, ModelRangeError, ModelShapeError, ModelTypeError, NonFiniteWeightError, UnsupportedVersionError } from '../errors.js';
 import { isSolverName, SOLVER_NAMES } from '../solvers/tableaux.js';
 import { decodeFloat32 } from './base64.js';
+import { DEFAULT_LAPLACIAN_SPLIT_NAME, FILTERS, LAPLACIAN_SPLIT_LAP_X, MODEL_LIMITS } from './constants.generated.js';
 import { checkFileRef, MAX_FILE_REF_CHARS } from './file-ref.js';
 import { asArray, asInteger, asNumber, asObject, asString, type JsonObject } from './json-read.js';
 
-/**
- * The reader's caps: anything larger is refused before it is decoded. The byte caps apply
- * before a body is read (src/load/fetch-capped.ts); tools/train_py/tests/test_model_contract.py
- * holds the Python exporter to the same numbers, so it writes no file the loader refuses.
- */
-export const MODEL_LIMITS = {
-  minChannels: 3,
-  maxChannels: 64,
-  minHidden: 1,
-  maxHidden: 1024,
-  /** model.json text at most this long (the largest legal model is about 1.5 MB). */
-  maxJsonChars: 16 * 1024 * 1024,
-  /** model.json's bytes (UTF-8). */
-  maxJsonBytes: 16 * 1024 * 1024,
-  /** field.onnx's bytes (the largest legal model's is about 1.6 MB). */
-  maxOnnxBytes: 16 * 1024 * 1024,
-  /** A thumbnail's bytes (target.png is at most 64 px, a few KB). */
-  maxThumbnailBytes: 1024 * 1024,
-  /** A manifest's bytes (about 450 bytes a model). */
-  maxManifestBytes: 4 * 1024 * 1024,
-  maxNameChars: 256,
-  /** noise_level must lie in (minNoiseLevel, maxNoiseLevel]. */
-  minNoiseLevel: 0,
-  maxNoiseLevel: 100,
-} as const;
-
-export const FILTERS = ['identity', 'sobel_x', 'sobel_y', 'laplacian'] as const;
+// The reader's caps (anything larger is refused before it is decoded; the byte caps apply
+// before a body is read, src/load/fetch-capped.ts) and the filters are Python's, the numbers
+// every exporter is held to (nca_lab/model.py, model_format.py), generated into
+// constants.generated.ts by `python -m nca_lab codegen`: the loader refuses no file an
+// exporter writes.
+export { FILTERS, MODEL_LIMITS } from './constants.generated.js';
 
 /**
  * lap_x of each Laplacian split, 3x3 row-major (lap_y is its transpose); the Laplacian feature
  * is lap_x / dx^2 + lap_y / dy^2, so the splits differ only at dx != dy (docs/model-format.md).
  */
-export const LAPLACIAN_SPLITS = {
-  /** [.5, 3, .5]^T (x) [1, -2, 1]: a second difference along x only (ours, the default). */
-  separable: [0.5, -1, 0.5, 3, -6, 3, 0.5, -1, 0.5],
-  /** The official Noise-NCA code's; its lap_x also sees curvature along y. */
-  'noise-nca': [0.5, 0, 0.5, 2, -6, 2, 0.5, 0, 0.5],
-} as const satisfies Record<string, readonly number[]>;
+export const LAPLACIAN_SPLITS = LAPLACIAN_SPLIT_LAP_X satisfies Record<string, readonly number[]>;
 
 export type LaplacianSplit = keyof typeof LAPLACIAN_SPLITS;
 
 /** What a model.json without `laplacian_split` means. */
-export const DEFAULT_LAPLACIAN_SPLIT: LaplacianSplit = 'separable';
+export const DEFAULT_LAPLACIAN_SPLIT: LaplacianSplit = DEFAULT_LAPLACIAN_SPLIT_NAME;
 
 /** Training metadata: shown to users, never used by the runtime. */
 export interface TrainingInfo {

@@ -1,15 +1,16 @@
-// The names of every solver an engine runs: the fixed-step tableaux (tableaux.ts) and the
-// embedded pairs (pairs.ts). Declared here, apart from both, so that neither imports the other
-// for a name.
+import { PAIR_NAMES, SOLVER_NAMES } from './coefficients.generated.js';
 
-export const SOLVER_NAMES = ['euler', 'heun', 'midpoint', 'ralston', 'ssprk3', 'rk4'] as const;
+// The names of every solver an engine runs: the fixed-step tableaux (tableaux.ts) and the
+// embedded pairs (pairs.ts), in Python's order (nca_lab/solvers.py, generated into
+// coefficients.generated.ts). Here, apart from both, so that neither imports the other for a name.
+
+export { PAIR_NAMES, SOLVER_NAMES };
 export type SolverName = (typeof SOLVER_NAMES)[number];
 
 export function isSolverName(v: unknown): v is SolverName {
   return typeof v === 'string' && (SOLVER_NAMES as readonly string[]).includes(v);
 }
 
-export const PAIR_NAMES = ['bs3', 'dopri5'] as const;
 export type PairName = (typeof PAIR_NAMES)[number];
 
 /** Every solver an engine runs: the fixed-step tableaux, then the adaptive pairs. */

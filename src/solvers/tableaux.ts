@@ -1,7 +1,8 @@
-// The Butcher tableaux of every solver, identical to tools/train_py/nca_lab/solvers.py
-// (tests/ts/tableaux.test.ts compares them with tests/fixtures/tableaux.json).
+// The Butcher tableaux of every solver, generated from tools/train_py/nca_lab/solvers.py
+// (tests/ts/tableaux.test.ts compares them with tests/fixtures/tableaux.json as well).
 
-import type { PairName, SolverName } from './names.js';
+import { TABLEAU_COEFFICIENTS } from './coefficients.generated.js';
+import { type PairName, SOLVER_NAMES, type SolverName } from './names.js';
 
 export { isSolverName, SOLVER_NAMES, type SolverName } from './names.js';
 
@@ -18,19 +19,7 @@ export interface Tableau {
   readonly order: number;
 }
 
-function tableau(name: SolverName, rows: readonly (readonly number[])[], b: readonly number[], order: number): Tableau {
-  const s = b.length;
-  const a = Array.from({ length: s }, (_, i) => Array.from({ length: s }, (_, j) => rows[i]?.[j] ?? 0));
-  const c = a.map((row) => row.reduce((x, y) => x + y, 0));
-  return Object.freeze({ name, a, b, c, order });
-}
-
-export const TABLEAUX: Readonly<Record<SolverName, Tableau>> = Object.freeze({
-  euler: tableau('euler', [[]], [1], 1),
-  // Heun's method is the "improved Euler" (ImE) of the paper.
-  heun: tableau('heun', [[], [1]], [1 / 2, 1 / 2], 2),
-  midpoint: tableau('midpoint', [[], [1 / 2]], [0, 1], 2),
-  ralston: tableau('ralston', [[], [2 / 3]], [1 / 4, 3 / 4], 2),
-  ssprk3: tableau('ssprk3', [[], [1], [1 / 4, 1 / 4]], [1 / 6, 1 / 6, 2 / 3], 3),
-  rk4: tableau('rk4', [[], [1 / 2], [0, 1 / 2], [0, 0, 1]], [1 / 6, 1 / 3, 1 / 3, 1 / 6], 4),
-});
+/** The coefficients are Python's (nca_lab/solvers.py), generated into coefficients.generated.ts. */
+export const TABLEAUX: Readonly<Record<SolverName, Tableau>> = Object.freeze(
+  SOLVER_NAMES.reduce((all, name) => Object.assign(all, { [name]: Object.freeze({ name, ...TABLEAU_COEFFICIENTS[name] }) }), {} as Record<SolverName, Tableau>),
+);

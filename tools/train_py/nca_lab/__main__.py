@@ -19,6 +19,7 @@ COMMANDS = {
     "training-summary": "training_summary",
     "stiffness": "stiffness",
     "trajectories": "trajectories",
+    "codegen": "codegen",
 }
 
 

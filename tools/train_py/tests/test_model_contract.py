@@ -20,10 +20,12 @@ from conftest import REPO
 
 
 def _typescript_limits() -> dict[str, int]:
-    """src/model/model.ts's MODEL_LIMITS object, read from the source (values: integer products)."""
-    text = (REPO / "src" / "model" / "model.ts").read_text()
+    """The loader's MODEL_LIMITS object (generated into src/model/constants.generated.ts, which
+    src/model/model.ts exports), read from the source (values: integer products)."""
+    assert "export { FILTERS, MODEL_LIMITS } from './constants.generated.js';" in (REPO / "src" / "model" / "model.ts").read_text()
+    text = (REPO / "src" / "model" / "constants.generated.ts").read_text()
     body = re.search(r"export const MODEL_LIMITS = \{(.*?)\} as const;", text, re.S)
-    assert body, "MODEL_LIMITS not found in src/model/model.ts"
+    assert body, "MODEL_LIMITS not found in src/model/constants.generated.ts"
     limits = {}
     for key, expr in re.findall(r"^\s*(\w+):\s*([^,]+),", body.group(1), re.M):
         assert re.fullmatch(r"[\d\s*]+", expr), f"{key}: {expr!r} is not a product of integers"
@@ -44,7 +46,8 @@ def test_python_limits_are_the_typescript_loaders():
     assert ts["maxThumbnailBytes"] == FILE_LIMITS["max_thumbnail_bytes"]
     assert ts["maxManifestBytes"] == FILE_LIMITS["max_manifest_bytes"]
     json_read = (REPO / "src" / "model" / "json-read.ts").read_text()
-    assert f"maxLength = {FILE_LIMITS['max_string_chars']}" in json_read  # asString's default cap
+    assert ts["maxStringChars"] == FILE_LIMITS["max_string_chars"]
+    assert "maxLength: number = MODEL_LIMITS.maxStringChars" in json_read  # asString's default cap
 
 
 def _strict_json(path):
