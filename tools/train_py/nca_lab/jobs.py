@@ -1,5 +1,5 @@
 """The study's jobs: training a group of models with one training solver, and evaluating a chunk
-of models. Each is a small picklable object run by executor.run_jobs (here, in local worker
+of models. Each is a small picklable object run by job_runner.run_jobs (here, in local worker
 processes or on a Dask cluster), and each is idempotent: a finished job's output is reused.
 
 Keys: a trained model's folder records the inputs it was trained from (inputs.json: every

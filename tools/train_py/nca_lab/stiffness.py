@@ -46,10 +46,11 @@ from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
 from .evaluate import model_label, read_results, weights_digest
 from .model import NoiseNCA
-from .solvers import Tableau, get_tableau
+from .solvers import get_tableau
+from .stability import amplification, format_eigenvalues, real_axis_limit, row_eigenvalues, stable_dt
+from .stiffness_points import write_points
 
-DT_SCAN_STEP = 1e-3  # resolution of dt_stable
-DT_SCAN_MAX = 10.0  # the scan's end: a dt_stable at this bound means "no limit found below it"
+
 
 
 @dataclass
@@ -64,33 +65,6 @@ class StiffnessConfig:
     tol: float = 1e-5  # ARPACK's relative tolerance on the eigenvalues
     cache: str = ""  # a folder of each model's row, reused while its weights and these settings are unchanged ("": none)
     against: str = ""  # nca-eval results (its folder, results.json or results.csv): each fixed-step point's largest |R| and outcome in stiffness_points.* ("": none)
-
-
-def stability_polynomial(tableau: Tableau) -> np.ndarray:
-    """Coefficients of R(z), lowest power first: 1, then b . A^(k-1) . 1 for k = 1..stages."""
-    a, b = np.array(tableau.a), np.array(tableau.b)
-    coeffs, v = [1.0], np.ones(len(b))
-    for _ in range(tableau.stages):
-        coeffs.append(float(b @ v))
-        v = a @ v
-    return np.array(coeffs)
-
-
-def amplification(tableau: Tableau, z: np.ndarray) -> np.ndarray:
-    """|R(z)|: how much one step multiplies a mode with dt * eigenvalue = z."""
-    return np.abs(np.polynomial.polynomial.polyval(z, stability_polynomial(tableau)))
-
-
-def stable_dt(tableau: Tableau, lams: np.ndarray) -> float:
-    """Largest dt (to DT_SCAN_STEP) up to which no decaying mode of `lams` grows under one step:
-    |R(dt lam)| <= 1 for every lam with Re lam < 0, at every dt of the scan up to it."""
-    decaying = lams[lams.real < 0]
-    if decaying.size == 0:
-        return math.inf
-    dts = np.arange(1, round(DT_SCAN_MAX / DT_SCAN_STEP) + 1) * DT_SCAN_STEP
-    grows = (amplification(tableau, dts[:, None] * decaying[None, :]) > 1 + 1e-12).any(axis=1)
-    first = int(np.argmax(grows)) if grows.any() else len(dts)
-    return float(dts[first - 1]) if first > 0 else 0.0
 
 
 def grown_state(model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> torch.Tensor:
@@ -124,12 +98,6 @@ def jacobian_eigenvalues(op: LinearOperator, k: int, tol: float, which: str) -> 
         return eigs(op, k=k, which=which, tol=tol, return_eigenvectors=False, v0=np.ones(n) / math.sqrt(n))
     except ArpackNoConvergence as e:
         raise ValueError(f"ARPACK found {len(e.eigenvalues)} of {k} eigenvalues ({which}); raise --tol") from None
-
-
-def _pairs(lams: np.ndarray) -> str:
-    """One eigenvalue per conjugate pair (Im >= 0), largest magnitude first."""
-    upper = sorted({(round(z.real, 4), round(abs(z.imag), 4)) for z in lams}, key=lambda z: -abs(complex(*z)))
-    return " ".join(f"{re:.4g}{im:+.4g}j" for re, im in upper)
 
 
 def model_stiffness(path: str, cfg: StiffnessConfig) -> dict:
@@ -190,8 +158,8 @@ def _measure(path: str, model: NoiseNCA, solver: str, cfg: StiffnessConfig) -> d
         "osc_real": float(osc.real),
         "osc_imag": float(abs(osc.imag)),
         "max_real": float(lams.real.max()),
-        "eigenvalues_lm": _pairs(big),
-        "eigenvalues_li": _pairs(wavy),
+        "eigenvalues_lm": format_eigenvalues(big),
+        "eigenvalues_li": format_eigenvalues(wavy),
     }
     for s in cfg.solvers:
         row[f"dt_stable_{s}"] = stable_dt(get_tableau(s), lams)
@@ -227,25 +195,6 @@ def markdown(rows: list[dict], cfg: StiffnessConfig) -> str:
             + " | ".join(cells) + " |"
         )
     return "\n".join(lines) + "\n"
-
-
-def _parse_pairs(text: str) -> np.ndarray:
-    """The eigenvalues of a row's `eigenvalues_*` text, conjugates restored."""
-    upper = np.array([complex(t) for t in text.split()])
-    return np.concatenate([upper, upper[upper.imag != 0].conj()])
-
-
-def row_eigenvalues(row: dict) -> np.ndarray:
-    """Both searches' eigenvalues of a row (from run_stiffness or stiffness.csv), read from its text columns."""
-    return np.concatenate([_parse_pairs(row["eigenvalues_lm"]), _parse_pairs(row["eigenvalues_li"])])
-
-
-def real_axis_limit(solver: str) -> float:
-    """Where the solver's stability region ends on the negative real axis (-2 for Euler and Heun,
-    about -2.785 for RK4): the largest |z| with |R(-|z|)| <= 1 all the way from 0."""
-    z = -np.linspace(0, 4, 40001)
-    bad = np.nonzero(amplification(get_tableau(solver), z) > 1 + 1e-12)[0]
-    return float(z[bad[0] - 1]) if bad.size else float(z[-1])
 
 
 def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0) -> None:
@@ -321,7 +270,6 @@ def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
     (out / "stiffness.md").write_text(markdown(rows, cfg))
     plot_spectra(rows, out / "stiffness.png")
     if eval_rows is not None:
-        from .stiffness_points import write_points  # it builds on this module's amplification
 
         write_points(rows, eval_rows, out)
     return rows

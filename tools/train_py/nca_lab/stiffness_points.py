@@ -8,8 +8,8 @@ found (the same modes dt_stable is taken over, stiffness.py), next to its outcom
 largest |R| <= 1 is one where the solver's step damps every mode found; the summary counts how
 those points and the others fared.
 
-The eigenvalues are read back from the rows' text columns (4 significant digits, stiffness.py's
-_pairs), so a point within about 1e-3 of |R| = 1 may fall either side.
+The eigenvalues are read back from the rows' text columns (4 significant digits,
+stability.format_eigenvalues), so a point within about 1e-3 of |R| = 1 may fall either side.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .solvers import get_tableau
-from .stiffness import amplification, row_eigenvalues
+from .stability import amplification, row_eigenvalues
 
 COLUMNS = ["model", "train_solver", "test_solver", "dt", "largest_R", "runs", "diverged_runs", "loss"]
 

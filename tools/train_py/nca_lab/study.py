@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .evaluate import EvalConfig, check_config, check_solver_settings, read_results, write_results
 from .device import resolve_device
-from .executor import run_jobs
+from .job_runner import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_effect_sizes, plot_loss_vs_dt, texture_grid
 from .reference_flow import reference_tables
@@ -76,7 +76,7 @@ CPU_TRAIN_GROUP = 1
 
 @dataclass
 class Execution:
-    """How the study's jobs run (executor.py); none of it changes a result."""
+    """How the study's jobs run (job_runner.py); none of it changes a result."""
 
     scheduler: str | None = None  # None: local worker processes; "local": a Dask LocalCluster; else a Dask scheduler address
     workers: int = 1  # local processes or LocalCluster workers

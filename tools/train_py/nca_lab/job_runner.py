@@ -1,4 +1,5 @@
-"""One executor for the study's job grid: local worker processes by default, or a Dask cluster.
+"""One job runner for the study's job grid (not the Runge-Kutta executor of solvers.py): local
+worker processes by default, or a Dask cluster.
 
 A job is a picklable object with a `run()` method; `run_jobs` returns their results in order.
 - scheduler None: `workers` local processes (concurrent.futures); 1 runs the jobs here, in

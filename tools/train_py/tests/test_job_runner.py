@@ -1,4 +1,4 @@
-"""The study's job grid through one executor (executor.py, jobs.py): local worker processes and a
+"""The study's job grid through one job runner (job_runner.py, jobs.py): local worker processes and a
 Dask LocalCluster give identical results; jobs are idempotent and keyed by their inputs;
 nca-study --models makes the tables from any set of models."""
 
@@ -13,7 +13,7 @@ import torch
 
 from conftest import active_model
 from nca_lab.evaluate import EvalConfig, evaluate
-from nca_lab.executor import run_jobs
+from nca_lab.job_runner import run_jobs
 from nca_lab.jobs import TrainJob
 from nca_lab.study import PRESETS, Execution, run_study
 
