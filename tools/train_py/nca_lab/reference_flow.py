@@ -82,11 +82,12 @@ def validation_table(rows: list[dict], settings: list[Setting], trajectory_rows:
             row = {"model": model, "texture": v["texture"], "train": v["train_solver"], "setting": s.label, "loss": v["loss"], "sd": v["sd"],
                    "diverged runs": v["diverged_runs"], "steps": v["steps"], "rejected": v["rejected"]}  # fmt: skip
             tr = sorted(traj.get((model, s.label), []), key=lambda r: r["t"])
-            if tr:
+            if trajectory_rows is not None:  # every row the same columns (the CSV's header is the first row's)
                 at = {r["t"]: r["rms_diff"] for r in tr}
+                separated = separated_at(tr) if tr else None
                 row.update({"rms diff t=10": at.get(10.0, math.nan), "rms diff t=50": at.get(50.0, math.nan),
-                            "rms diff max": max(r["rms_diff"] for r in tr), "state rms": tr[-1]["ref_rms"],
-                            f"separated (>{SEPARATED:g} state rms) at": separated_at(tr)})  # fmt: skip
+                            "rms diff max": max((r["rms_diff"] for r in tr), default=math.nan), "state rms": tr[-1]["ref_rms"] if tr else math.nan,
+                            f"separated (>{SEPARATED:g} state rms) at": separated if separated is not None else (f"not by t={tr[-1]['t']:g}" if tr else "-")})  # fmt: skip
             out.append(row)
     return out
 

@@ -78,7 +78,9 @@ def test_validation_table_joins_losses_steps_and_trajectories():
     (row,) = validation_table(rows, [MID], traj)
     assert row["loss"] == pytest.approx(1.2) and row["sd"] == pytest.approx(0.2) and row["steps"] == 101 and row["rejected"] == 1
     assert row["rms diff t=10"] == pytest.approx(1e-5) and row["rms diff max"] == pytest.approx(5e-5)
-    assert row["separated (>0.1 state rms) at"] is None
+    assert row["separated (>0.1 state rms) at"] == "not by t=50"
+    (untraced,) = validation_table(_rows("b", "b", "heun", MID, [1.0, 1.1]), [MID], traj)
+    assert math.isnan(untraced["rms diff max"]) and untraced["separated (>0.1 state rms) at"] == "-"  # the same columns, empty
 
 
 def test_separated_at_is_the_first_time_past_a_tenth_of_the_state_rms():
