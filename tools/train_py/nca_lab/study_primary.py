@@ -39,15 +39,19 @@ class Cell:
     runs: int
 
 
-def cells(rows: list[dict]) -> dict[tuple[str, str, str, float], Cell]:
-    """(texture, train_solver, test_solver, dt) -> Cell, for the fixed-step rows."""
+def runs_by_model(rows: list[dict]) -> dict[tuple[str, str, str, float, str], list[dict]]:
+    """(texture, train_solver, test_solver, dt, model) -> that model's runs there, for the fixed-step rows."""
     by_model: dict[tuple, list[dict]] = defaultdict(list)
     for r in rows:
-        if r.get("dt") is None:
-            continue
-        by_model[(r["texture"], r["train_solver"], r["test_solver"], float(r["dt"]), r["model"])].append(r)
+        if r.get("dt") is not None:
+            by_model[(r["texture"], r["train_solver"], r["test_solver"], float(r["dt"]), r["model"])].append(r)
+    return by_model
+
+
+def cells(rows: list[dict]) -> dict[tuple[str, str, str, float], Cell]:
+    """(texture, train_solver, test_solver, dt) -> Cell, for the fixed-step rows."""
     grouped: dict[tuple, list[tuple[str, list[dict]]]] = defaultdict(list)
-    for (*key, model), rs in sorted(by_model.items()):
+    for (*key, model), rs in sorted(runs_by_model(rows).items()):
         grouped[tuple(key)].append((model, rs))
     out = {}
     for key, models in grouped.items():

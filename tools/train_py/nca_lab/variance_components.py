@@ -32,15 +32,13 @@ import pandas as pd
 import statsmodels.formula.api as smf
 from statsmodels.tools.sm_exceptions import ConvergenceWarning
 
+from .study_primary import runs_by_model
+
 
 def _model_means(rows: list[dict]) -> dict[tuple, dict[str, float]]:
     """(texture, train, test, dt) -> {model: mean loss over its runs}, models with no diverged run."""
-    runs: dict[tuple, list[dict]] = defaultdict(list)
-    for r in rows:
-        if r.get("dt") is not None:
-            runs[(r["texture"], r["train_solver"], r["test_solver"], float(r["dt"]), r["model"])].append(r)
     out: dict[tuple, dict[str, float]] = defaultdict(dict)
-    for (*cell, model), rs in runs.items():
+    for (*cell, model), rs in runs_by_model(rows).items():
         if not any(r["diverged"] for r in rs):
             out[tuple(cell)][model] = float(np.mean([r["score"] for r in rs]))
     return out
@@ -59,11 +57,8 @@ def seed_spread(rows: list[dict]) -> list[dict]:
     the run sd (within a model), the seeds behind it."""
     means = _model_means(rows)
     run_sd: dict[tuple, list[float]] = defaultdict(list)
-    by_model: dict[tuple, list[float]] = defaultdict(list)
-    for r in rows:
-        if r.get("dt") is not None and not r["diverged"]:
-            by_model[(r["texture"], r["train_solver"], r["test_solver"], float(r["dt"]), r["model"])].append(r["score"])
-    for (t, tr, te, dt, _), scores in by_model.items():
+    for (t, tr, te, dt, _), rs in runs_by_model(rows).items():
+        scores = [r["score"] for r in rs if not r["diverged"]]
         if len(scores) > 1:
             run_sd[(tr, te, dt)].append(float(np.std(scores, ddof=1)))
     seed_sd: dict[tuple, list[float]] = defaultdict(list)
