@@ -23,6 +23,16 @@ export {
   leaseSharedDevice,
 } from './host/backend.js';
 export { type AnyEngine, type CreateEngineOptions, createEngine } from './host/factory.js';
+export {
+  type DivergencePolicy,
+  type FrameScheduler,
+  Player,
+  type PlayerEvents,
+  type PlayerOptions,
+  type PlayerReadyEvent,
+  type PlayerState,
+} from './host/player.js';
+export type { Checkpoint, PlayerCanvas, PlayerLane } from './host/player-lane.js';
 export { type Recovered, recreateEngine } from './host/recover.js';
 export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './host/recovery-policy.js';
 export { type Fetch, fetchCapped } from './load/fetch-capped.js';

@@ -1,4 +1,4 @@
-import type { AnyEngine, BackendChoice, LoadedModel, RenderView, ScalarOrMap } from '../../src/index.js';
+import type { BackendChoice, LoadedModel, Player, PlayerLane, RenderView, ScalarOrMap } from '../../src/index.js';
 import { DeviceLostError, defaultSolver, type EngineSolver, isPairName, LossBudget, perceptionAngles } from '../../src/index.js';
 import type { ManifestEntry } from './manifest.js';
 import type { Picker } from './picker.js';
@@ -9,37 +9,15 @@ import { type DemoState, serializeState } from './url-state.js';
 // The demo's whole state in one object, handed to every module (panels, controls, brush,
 // snapshot, keyboard, picker, loop, test hook): no module keeps state of its own.
 
-/** A state read back from a panel's engine: what a recovery after a device loss restores. */
-export interface Checkpoint {
-  readonly state: Float32Array;
-  /** The panel's step count when it was read. */
-  readonly steps: number;
-  /** app.eraseCount when it was read (brush strokes change the state without a step). */
-  readonly edits: number;
-}
+/** A panel is a lane of the page's Player (src/host/player.ts): its engine, canvas, steps, divergence and last read-back state. */
+export type Panel = PlayerLane<HTMLCanvasElement>;
 
-export interface Panel {
-  readonly engine: AnyEngine;
-  readonly canvas: HTMLCanvasElement;
-  diverged: { step: number; reason: string } | undefined;
-  /** Steps the panel had taken before this engine took over (a restored checkpoint's). */
-  stepBase: number;
-  /** The engine's device was lost; the panel waits for its recovery and is not stepped. */
-  lost: boolean;
-  /** The last state read back (WebGPU panels, every few seconds while it changes). */
-  checkpoint: Checkpoint | undefined;
-}
-
-/** Recovery after a GPU device loss (apps/demo/recovery.ts). */
+/** Recovery after a GPU device loss, across the page's rebuilds. */
 export interface RecoveryState {
   /** How many losses may still get WebGPU back (src/host/recovery-policy.ts). */
   readonly budget: LossBudget;
-  /** A recovery is queued and has not started: further losses join it. */
-  queued: boolean;
   /** Recoveries finished, for the page and the tests. */
   count: number;
-  /** performance.now() of the last checkpoint. */
-  lastCheckpoint: number;
 }
 
 export interface DemoApp {
@@ -51,8 +29,11 @@ export interface DemoApp {
   loaded: LoadedModel | undefined;
   loadedUrl: string;
   choice: BackendChoice | undefined;
-  panels: Panel[];
-  /** The demo's one work queue: steps, resets, brush strokes, rebuilds, in call order. */
+  /** The engines behind the panels, their frame loop and recovery; rebuilt for a new model, backend, grid or comparison (panels.ts). */
+  player: Player<HTMLCanvasElement> | undefined;
+  /** The player's lanes: one panel, or two side by side. */
+  readonly panels: readonly Panel[];
+  /** The demo's work queue: rebuilds, and (through the player's queue) steps, resets, brush strokes, in call order. */
   chain: Promise<void>;
   pending: number;
   eraseCount: number;
@@ -75,13 +56,16 @@ export function createApp(ui: Ui, state: DemoState): DemoApp {
     loaded: undefined,
     loadedUrl: '',
     choice: undefined,
-    panels: [],
+    player: undefined,
+    get panels(): readonly Panel[] {
+      return this.player?.lanes ?? [];
+    },
     chain: Promise.resolve(),
     pending: 0,
     eraseCount: 0,
     autoResets: 0,
     lastError: undefined,
-    recovery: { budget: new LossBudget(), queued: false, count: 0, lastCheckpoint: performance.now() },
+    recovery: { budget: new LossBudget(), count: 0 },
     stats: { frames: 0, steps: 0, since: performance.now() },
     recorder: createRecorderState(),
     userModels: { loaded: new Map(), next: 1 },
@@ -101,26 +85,59 @@ export function reportError(app: DemoApp, e: unknown): void {
 }
 
 /**
- * Serialises every engine operation (steps, resets, rebuilds) in call order. A device
- * loss is reported once, by its devicelost event (apps/demo/recovery.ts); the work that was
- * queued on the lost engine fails with DeviceLostError and is dropped without a report.
+ * Serialises the page's work in call order: a rebuild on its own, anything else through the
+ * player's queue, after the frame it may be stepping. A device loss is reported once, by
+ * the player's devicelost event; work that was queued on the lost engine fails with
+ * DeviceLostError and is dropped without a report.
  */
 export function enqueue(app: DemoApp, fn: () => Promise<void> | void): Promise<void> {
+  const guarded = async (): Promise<void> => {
+    try {
+      await fn();
+    } catch (e) {
+      if (!(e instanceof DeviceLostError)) reportError(app, e);
+    }
+  };
   app.pending++;
   app.chain = app.chain
-    .then(fn)
-    .catch((e: unknown) => {
-      if (!(e instanceof DeviceLostError)) reportError(app, e);
-    })
+    .then(() => (app.player && !app.player.destroyed ? app.player.run(guarded) : guarded()))
     .finally(() => {
       app.pending--;
     });
   return app.chain;
 }
 
-/** The panel's steps since its seed, across a recovery that restored a checkpoint. */
+/**
+ * Runs a Player operation (a step, a reset) on the player current once the page's queued
+ * work (a rebuild) is done. Not for use inside enqueue'd work: the player's queue would
+ * wait for itself.
+ */
+export function withPlayer(app: DemoApp, op: (player: Player<HTMLCanvasElement>) => Promise<void>): Promise<void> {
+  app.pending++;
+  app.chain = app.chain
+    .then(() => (app.player && !app.player.destroyed ? op(app.player) : undefined))
+    .catch((e: unknown) => reportError(app, e))
+    .finally(() => {
+      app.pending--;
+    });
+  return app.chain;
+}
+
+/** The panel's steps since its seed, across a recovery that restored a read-back state. */
 export function panelSteps(p: Panel | undefined): number {
-  return p ? p.stepBase + p.engine.steps : 0;
+  return p?.steps ?? 0;
+}
+
+/** The player follows the page's frame settings: playing, steps per frame, stop step, divergence policy, view. */
+export function syncPlayer(app: DemoApp): void {
+  const { player, state } = app;
+  if (!player) return;
+  player.stepsPerFrame = state.spf;
+  player.maxSteps = state.stop > 0 ? state.stop : undefined;
+  player.divergence = state.autoReset ? 'reset' : 'stop';
+  player.view = view(app);
+  if (state.playing) player.play();
+  else player.pause();
 }
 
 export function current(app: DemoApp): ManifestEntry | undefined {

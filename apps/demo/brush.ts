@@ -13,6 +13,7 @@ export function eraseAt(app: DemoApp, cx: number, cy: number): Promise<void> {
     const plane = size * size;
     // Fresh noise for each stroke, hashed only for the brushed cells.
     const seedHash = pcg((app.state.seed + 0x9e3779b9 + app.eraseCount++) >>> 0);
+    app.player?.markEdited();
     for (const p of app.panels) {
       const s = await p.engine.readState();
       for (let dy = -radius; dy <= radius; dy++) {

@@ -1,6 +1,6 @@
 import { ALIGNMENTS, type Alignment, ENGINE_SOLVERS, type EngineSolver, isAlignment } from '../../src/index.js';
-import { angleOf, type DemoApp, enqueue, fill, panelSteps, solverLabel } from './app.js';
-import { rebuild, resetAll, stepAll } from './panels.js';
+import { type DemoApp, enqueue, fill, panelSteps, solverLabel, withPlayer } from './app.js';
+import { rebuild } from './panels.js';
 import { saveSnapshot } from './snapshot.js';
 import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, ROTATION_RANGE, RTOL_RANGE, roundDt, roundRtol, SPACING_RANGE, ZOOMS } from './url-state.js';
 import { applyZoom, render, syncControls } from './view.js';
@@ -11,27 +11,27 @@ export function setDt(app: DemoApp, i: number, v: number): void {
   const dt = roundDt(v);
   if (i === 0) app.state.dt = dt;
   else app.state.dt2 = dt;
-  app.panels[i]?.engine.setDt(dt);
+  app.player?.configure();
   syncControls(app);
 }
 
 /** The adaptive solvers' relative tolerance, for both panels (a fixed-step panel ignores it). */
 export function setRtol(app: DemoApp, v: number): void {
   app.state.rtol = roundRtol(v);
-  for (const p of app.panels) p.engine.setTolerance({ rtol: app.state.rtol });
+  app.player?.configure();
   syncControls(app);
 }
 
 export function setSolver(app: DemoApp, i: number, s: EngineSolver): void {
   if (i === 0) app.state.solver = s;
   else app.state.solver2 = s;
-  app.panels[i]?.engine.setSolver(s);
+  app.player?.configure();
   syncControls(app);
 }
 
-/** Every panel's engine takes the angle of the page's rotation and alignment, for its own grid; running panels turn at once. */
+/** Every panel's engine takes the angle of the page's rotation and alignment (panel.ts); running panels turn at once. */
 function applyAngle(app: DemoApp): void {
-  for (const p of app.panels) p.engine.setAngle(angleOf(app, p.engine.width, p.engine.height));
+  app.player?.configure();
   syncControls(app);
 }
 
@@ -57,10 +57,7 @@ export function togglePlay(app: DemoApp): void {
 export function singleStep(app: DemoApp): void {
   app.state.playing = false;
   syncControls(app);
-  void enqueue(app, async () => {
-    await stepAll(app, 1);
-    render(app);
-  });
+  void withPlayer(app, (p) => p.step(1));
 }
 
 export function setZoom(app: DemoApp, z: number): void {
@@ -109,7 +106,7 @@ export function wireControls(app: DemoApp): void {
     const seed = Number(ui.seed.value);
     if (Number.isInteger(seed) && seed >= 0 && seed <= 0xffffffff) state.seed = seed;
     syncControls(app);
-    void enqueue(app, () => resetAll(app));
+    void withPlayer(app, (p) => p.reset());
   });
   ui.seed.addEventListener('change', () => ui.reset.click());
   ui.snapshot.addEventListener('click', () => void saveSnapshot(app));
@@ -125,8 +122,8 @@ export function wireControls(app: DemoApp): void {
   });
   ui.autoReset.addEventListener('change', () => {
     state.autoReset = ui.autoReset.checked;
+    // The player restarts a diverged panel at once (src/host/player.ts).
     syncControls(app);
-    if (state.autoReset && app.panels.some((p) => p.diverged)) void enqueue(app, () => resetAll(app));
   });
   ui.size.addEventListener('change', () => {
     state.size = Number(ui.size.value);
@@ -139,7 +136,7 @@ export function wireControls(app: DemoApp): void {
     const dy = Number(ui.dy.value);
     if (ok(dx)) state.dx = dx;
     if (ok(dy)) state.dy = dy;
-    for (const p of app.panels) p.engine.setSpacing(state.dx, state.dy);
+    app.player?.configure();
     syncControls(app);
   };
   ui.dx.addEventListener('change', spacing);

@@ -1,10 +1,8 @@
 import type { DemoApp } from './app.js';
-import { enqueue, panelSteps } from './app.js';
+import { panelSteps, withPlayer } from './app.js';
 import { eraseAt } from './brush.js';
-import { stepAll } from './panels.js';
 import { composite } from './snapshot.js';
 import type { DemoState } from './url-state.js';
-import { render } from './view.js';
 
 /** The test and console hook, window.ncaDemo: read-only views of the state and the idle promise. */
 export function demoHook(app: DemoApp) {
@@ -19,10 +17,14 @@ export function demoHook(app: DemoApp) {
         return typeof a === 'number' ? a : Array.from(a);
       }),
     diverged: (): boolean[] => app.panels.map((p) => p.diverged !== undefined),
-    idle: (): Promise<void> => app.chain,
+    idle: async (): Promise<void> => {
+      await app.chain;
+      await app.player?.idle();
+    },
     /** RGBA of the panels at one pixel per cell (rendered just before reading). */
     pixels: async (): Promise<{ width: number; height: number; data: number[] }> => {
       await app.chain;
+      await app.player?.idle();
       const c = composite(app);
       const d = c.getContext('2d')?.getImageData(0, 0, c.width, c.height);
       if (!d) throw new Error('no pixels');
@@ -30,6 +32,7 @@ export function demoHook(app: DemoApp) {
     },
     readState: async (i = 0): Promise<number[]> => {
       await app.chain;
+      await app.player?.idle();
       const p = app.panels[i];
       return p ? Array.from(await p.engine.readState()) : [];
     },
@@ -53,11 +56,7 @@ export function demoHook(app: DemoApp) {
       app.recorder.limitMs = ms;
     },
     /** n steps on every panel, then a render (what a frame does, without the loop). */
-    run: (n: number): Promise<void> =>
-      enqueue(app, async () => {
-        await stepAll(app, n);
-        render(app);
-      }),
+    run: (n: number): Promise<void> => withPlayer(app, (p) => p.step(n)),
   };
 }
 

@@ -2,7 +2,6 @@ import { createApp, current, type DemoApp, enqueue, setStatus } from './app.js';
 import { pickModel, wireControls } from './controls.js';
 import { installHook } from './hook.js';
 import { wireKeyboard } from './keyboard.js';
-import { startLoop } from './loop.js';
 import { loadManifest } from './manifest.js';
 import { groupModels } from './model-groups.js';
 import { rebuild } from './panels.js';
@@ -41,7 +40,6 @@ async function start(app: DemoApp): Promise<void> {
   wireUserModels(app);
   await enqueue(app, () => rebuild(app));
   document.body.dataset['ready'] = app.lastError ? 'error' : '1';
-  startLoop(app);
 }
 
 const url = parseStateReport(location.search);

@@ -1,35 +1,15 @@
-import type { DeviceLostEvent, Recovered } from '../../src/index.js';
-import { CpuEngine, chooseBackend, createEngine, forgetFailedProbe, loadModel } from '../../src/index.js';
-import { current, type DemoApp, enqueue, fill, type Panel, setStatus } from './app.js';
+import type { PlayerReadyEvent } from '../../src/index.js';
+import { CpuEngine, loadModel, Player } from '../../src/index.js';
+import { current, type DemoApp, fill, reportError, setStatus, syncPlayer } from './app.js';
 import type { ManifestEntry } from './manifest.js';
-import { destroyPanels, engineOptions, mountPanel, type PanelHandlers } from './panel.js';
-import { announceRecovered, noteLoss, recreatePanelEngine, restoreCheckpoint } from './recovery.js';
+import { engineOptions, mountCanvas } from './panel.js';
 import { applyZoom, render, showPanels, syncControls } from './view.js';
 
-// The engines behind the panels: built for the current model, backend, grid and comparison,
-// stepped and reset together, and rebuilt after a GPU device loss.
-
-function handlers(app: DemoApp): PanelHandlers {
-  return {
-    diverged: () => {
-      if (!app.state.autoReset) return;
-      app.autoResets++;
-      document.body.dataset['autoResets'] = String(app.autoResets);
-      void enqueue(app, () => resetAll(app));
-    },
-    devicelost: (panel: Panel, e: DeviceLostEvent) => {
-      if (noteLoss(app, panel, e)) void enqueue(app, () => recoverLost(app));
-    },
-  };
-}
-
-async function createPanel(app: DemoApp, i: number): Promise<Panel> {
-  const { loaded, choice } = app;
-  if (!loaded || !choice) throw new Error('no model loaded');
-  // A WebGPU engine runs on the page's shared device and gives it back on destroy().
-  const engine = await createEngine(loaded, { backend: choice.backend, ...engineOptions(app, i) });
-  return mountPanel(app, i, engine, handlers(app));
-}
+// The engines behind the panels: one Player (src/host/player.ts) for the current model,
+// backend, grid and comparison, which steps them together, restarts them after a
+// divergence when auto-reset is on, and recovers them after a GPU device loss (a fresh
+// device or the CPU engine; the state last read back, else the seed). This file is the
+// page's side of it: status line, engine line, readouts and the data attributes the tests read.
 
 /** (Re)creates the engines: model, backend, grid size or comparison changed. */
 export async function rebuild(app: DemoApp): Promise<void> {
@@ -37,16 +17,16 @@ export async function rebuild(app: DemoApp): Promise<void> {
   if (!entry) return;
   // The old engines go once the new ones exist, so WebGPU engines hand the shared device
   // on instead of letting it be destroyed and probed again.
-  const old = app.panels;
-  app.panels = [];
+  const old = app.player;
+  app.player = undefined;
   try {
-    await buildPanels(app, entry);
+    await buildPlayer(app, entry);
   } finally {
-    destroyPanels(old);
+    old?.destroy();
   }
 }
 
-async function buildPanels(app: DemoApp, entry: ManifestEntry): Promise<void> {
+async function buildPlayer(app: DemoApp, entry: ManifestEntry): Promise<void> {
   const { state, ui } = app;
   if (!app.loaded || app.loadedUrl !== entry.url) {
     setStatus(app, `Loading ${entry.name}…`);
@@ -55,74 +35,80 @@ async function buildPanels(app: DemoApp, entry: ManifestEntry): Promise<void> {
     app.loadedUrl = entry.url;
   }
   const loaded = app.loaded;
-  // Every rebuild asks WebGPU again: a device that could not be had (after a loss) may be back.
-  const gpu = navigator.gpu as GPU | undefined;
-  if (state.backend !== 'cpu' && gpu) forgetFailedProbe(gpu);
-  const choice = await chooseBackend(state.backend);
-  app.choice = choice;
-  ui.engineInfo.textContent = `engine: ${choice.reason}`;
-  ui.engineInfo.dataset['backend'] = choice.backend;
-  document.body.dataset['backend'] = choice.backend;
   fill(ui.view, [['-1', 'RGB'], ...Array.from({ length: loaded.model.channels }, (_, c) => [String(c), `channel ${c}`] as const)]);
   if (state.view >= loaded.model.channels) state.view = -1;
-  const count = state.compare ? 2 : 1;
-  for (let i = 0; i < count; i++) app.panels.push(await createPanel(app, i));
+  const player = new Player(loaded, {
+    engineOptions: (i) => engineOptions(app, i),
+    lanes: state.compare ? 2 : 1,
+    backend: state.backend,
+    losses: app.recovery.budget,
+    mount: (i, engine) => mountCanvas(app, i, engine),
+  });
+  player.on('ready', (e) => ready(app, player, e));
+  player.on('diverged', () => {
+    showPanels(app);
+    if (player.divergence !== 'reset') return;
+    app.autoResets++;
+    document.body.dataset['autoResets'] = String(app.autoResets);
+  });
+  player.on('devicelost', (e) => {
+    const message = `The GPU device was lost (${e.reason}${e.message ? `: ${e.message}` : ''}); recovering…`;
+    setStatus(app, message, 'error');
+    document.body.dataset['recovery'] = 'lost';
+    // A warning, not an error: the page recovers by itself.
+    console.warn(`noise-nca demo: ${message}`);
+  });
+  player.on('frame', (e) => countFrame(app, e.steps));
+  player.on('done', () => {
+    state.playing = false;
+    syncControls(app);
+  });
+  player.on('error', (e) => {
+    if (document.body.dataset['recovery'] === 'lost') document.body.dataset['recovery'] = 'failed';
+    reportError(app, e.error);
+  });
+  player.on('gpuerror', (e) => reportError(app, new Error(`GPU error: ${e.message}`)));
+  app.player = player;
+  syncPlayer(app);
+  await player.start();
+}
+
+/** The page once the engines run: after a build, or after a recovery from a device loss. */
+function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEvent): void {
+  const { ui } = app;
+  app.choice = { backend: e.backend, reason: e.reason };
+  ui.engineInfo.textContent = `engine: ${e.reason}`;
+  ui.engineInfo.dataset['backend'] = e.backend;
+  document.body.dataset['backend'] = e.backend;
   // The CPU engine's wasm threads, and why (one where the page is not cross-origin isolated).
-  const first = app.panels[0]?.engine;
+  const first = player.lanes[0]?.engine;
   if (first instanceof CpuEngine) {
-    ui.engineInfo.textContent = `engine: ${choice.reason}; ${first.threads.reason}`;
+    ui.engineInfo.textContent = `engine: ${e.reason}; ${first.threads.reason}`;
     ui.engineInfo.dataset['threads'] = String(first.threads.count);
   } else delete ui.engineInfo.dataset['threads'];
   applyZoom(app);
   render(app);
   syncControls(app);
-  if (!app.lastError)
-    setStatus(app, choice.backend === 'cpu' ? `Running on the CPU: ${choice.reason}` : `Running on WebGPU: ${choice.reason}`, choice.backend === 'cpu' ? 'cpu' : 'info');
+  if (e.recovered) {
+    app.recovery.count++;
+    document.body.dataset['recovery'] = e.backend === 'cpu' ? 'cpu' : 'recovered';
+    document.body.dataset['recoveries'] = String(app.recovery.count);
+    const from = e.restoredStep === undefined ? ' from the seed' : ` from the state at step ${e.restoredStep}`;
+    setStatus(app, `Recovered from a GPU device loss${from}: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
+  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? `Running on the CPU: ${e.reason}` : `Running on WebGPU: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
 }
 
-/**
- * Gives every lost panel a new engine (apps/demo/recovery.ts): the same settings, its last
- * checkpoint, on a fresh WebGPU device or the CPU engine; the frame loop resumes once no
- * panel is lost. The panels of one page stay on one backend.
- */
-async function recoverLost(app: DemoApp): Promise<void> {
-  // From here on a new loss queues another recovery.
-  app.recovery.queued = false;
-  let plan = app.recovery.budget.record(performance.now());
-  const results: Recovered[] = [];
-  try {
-    for (const [i, old] of app.panels.entries()) {
-      if (!old.lost) continue;
-      const r = await recreatePanelEngine(app, i, plan);
-      if (r.fellBack) plan = { ...plan, gpuAttempts: 0 };
-      const next = mountPanel(app, i, r.engine, handlers(app));
-      app.panels[i] = next;
-      destroyPanels([old]);
-      await restoreCheckpoint(old, next);
-      results.push(r);
-    }
-  } catch (e) {
-    document.body.dataset['recovery'] = 'failed';
-    throw e;
-  }
-  announceRecovered(app, results);
-  applyZoom(app);
-  render(app);
-  showPanels(app);
-}
-
-export async function resetAll(app: DemoApp): Promise<void> {
-  for (const p of app.panels) {
-    await p.engine.reset(app.state.seed);
-    p.diverged = undefined;
-    p.stepBase = 0;
-    p.checkpoint = undefined;
-  }
-  render(app);
-  showPanels(app);
-}
-
-export async function stepAll(app: DemoApp, n: number): Promise<void> {
-  await Promise.all(app.panels.map((p) => p.engine.step(n)));
-  app.stats.steps += n;
+/** The frames and steps per second readouts, over the last second. */
+function countFrame(app: DemoApp, steps: number): void {
+  const { stats, ui } = app;
+  stats.frames++;
+  stats.steps += steps;
+  const now = performance.now();
+  if (now - stats.since < 1000) return;
+  const s = (now - stats.since) / 1000;
+  ui.fps.value = (stats.frames / s).toFixed(1);
+  ui.sps.value = (stats.steps / s).toFixed(1);
+  stats.frames = 0;
+  stats.steps = 0;
+  stats.since = now;
 }

@@ -16,7 +16,7 @@ export function composite(app: DemoApp): HTMLCanvasElement {
   if (!ctx) throw new Error('no 2d context for the snapshot');
   ctx.fillStyle = '#fff';
   ctx.fillRect(0, 0, out.width, out.height);
-  for (const [i, p] of panels.entries()) ctx.drawImage(p.canvas, i * (state.size + gap), 0);
+  for (const [i, p] of panels.entries()) if (p.canvas) ctx.drawImage(p.canvas, i * (state.size + gap), 0);
   return out;
 }
 

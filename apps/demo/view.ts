@@ -1,4 +1,4 @@
-import { adaptiveOf, type DemoApp, dtOf, type Panel, panelSteps, solverOf, updateUrl, view } from './app.js';
+import { adaptiveOf, type DemoApp, dtOf, type Panel, panelSteps, solverOf, syncPlayer, updateUrl, view } from './app.js';
 import type { Ui } from './ui.js';
 import type { IgnoredParam } from './url-state.js';
 
@@ -6,7 +6,10 @@ import type { IgnoredParam } from './url-state.js';
 // the controls' values.
 
 export function render(app: DemoApp): void {
-  for (const p of app.panels) p.engine.render(p.canvas, view(app));
+  if (app.player) {
+    app.player.view = view(app);
+    app.player.render();
+  }
   app.ui.stepCount.value = String(panelSteps(app.panels[0]));
   document.body.dataset['steps'] = String(panelSteps(app.panels[0]));
   showAdaptive(app);
@@ -57,7 +60,7 @@ export function showPlaying(app: DemoApp): void {
 export function applyZoom(app: DemoApp): void {
   for (const p of app.panels) {
     // Width only: the CSS keeps the canvas square and lets two panels shrink to fit side by side.
-    p.canvas.style.width = `${app.state.size * app.state.zoom}px`;
+    if (p.canvas) p.canvas.style.width = `${app.state.size * app.state.zoom}px`;
   }
 }
 
@@ -88,6 +91,7 @@ export function syncControls(app: DemoApp): void {
   app.picker?.select(state.model);
   showPlaying(app);
   showPanels(app);
+  syncPlayer(app);
   updateUrl(app);
 }
 
