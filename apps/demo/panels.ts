@@ -3,7 +3,7 @@ import { CpuEngine, loadModel, Player } from '../../src/index.js';
 import { current, type DemoApp, fill, reportError, setStatus, syncPlayer } from './app.js';
 import type { ManifestEntry } from './manifest.js';
 import { engineOptions, mountCanvas } from './panel.js';
-import { applyZoom, render, showPanels, syncControls } from './view.js';
+import { applyZoom, render, showDrawn, showPanels, syncControls } from './view.js';
 
 // The engines behind the panels: one Player (src/host/player.ts) for the current model,
 // backend, grid and comparison, which steps them together, restarts them after a
@@ -59,6 +59,7 @@ async function buildPlayer(app: DemoApp, entry: ManifestEntry): Promise<void> {
     console.warn(`noise-nca demo: ${message}`);
   });
   player.on('frame', (e) => countFrame(app, e.steps));
+  player.on('render', () => showDrawn(app));
   player.on('done', () => {
     state.playing = false;
     syncControls(app);

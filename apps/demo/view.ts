@@ -6,13 +6,18 @@ import type { IgnoredParam } from './url-state.js';
 // the controls' values.
 
 export function render(app: DemoApp): void {
-  if (app.player) {
-    app.player.view = view(app);
-    app.player.render();
-  }
+  if (!app.player) return;
+  app.player.view = view(app);
+  // The player's render event brings the readouts along (showDrawn).
+  app.player.render();
+}
+
+/** The readouts of what was just drawn: step count, adaptive readouts, divergence labels. */
+export function showDrawn(app: DemoApp): void {
   app.ui.stepCount.value = String(panelSteps(app.panels[0]));
   document.body.dataset['steps'] = String(panelSteps(app.panels[0]));
   showAdaptive(app);
+  showPanels(app);
 }
 
 /**

@@ -40,6 +40,8 @@ export interface PlayerEvents {
   diverged: DivergedEvent & { readonly lane: number };
   /** A frame of the loop stepped every running lane this many steps. */
   frame: { readonly steps: number };
+  /** The lanes were drawn (after a frame, a step, a restart, or the host's render()): readouts can follow. */
+  render: { readonly steps: number };
   /** Lane 0 reached maxSteps; the loop stops there. */
   done: { readonly steps: number };
   /** A start, a step, a recovery or a host's work failed (a device loss is not an error: it is recovered). */
@@ -175,7 +177,9 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
     this.lanesNow = built;
     this.state = 'running';
     this.lastCheckpoint = performance.now();
-    this.checkpointTimer = setInterval(() => this.checkpointWhenIdle(), this.options.checkpointMs ?? 3000);
+    // Checked four times a period, so a paused lane is read back at most 1.25 periods after its last change.
+    const period = this.options.checkpointMs ?? 3000;
+    this.checkpointTimer = setInterval(() => this.checkpointWhenIdle(), Math.max(100, period / 4));
     this.render();
     this.events.emit('ready', { backend: this.choice.backend, reason: this.choice.reason, recovered: false, restoredStep: undefined });
     this.kick();
@@ -267,6 +271,7 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
   /** Draws every lane with the current view. */
   render(): void {
     for (const l of this.lanesNow) l.render(this.view);
+    this.events.emit('render', { steps: this.lanesNow[0]?.steps ?? 0 });
   }
 
   /** Stops the loop and frees every engine; idempotent. */
@@ -299,7 +304,9 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
   private async restartLane(lane: Lane<C>): Promise<void> {
     if (this.lanesNow[lane.index] !== lane || lane.lost) return;
     await lane.restart();
-    lane.render(this.view);
+    this.render();
+    // A lane that was diverged (or past the stop step) runs again.
+    this.kick();
   }
 
   private wantsFrame(): boolean {

@@ -197,6 +197,29 @@ test('widget: after a device loss both widgets recover on WebGPU; seed and click
   expect(await rejections(page)).toEqual([]);
 });
 
+test('widget: after a device loss it continues from the state it last read back, as the demo does', async ({ page }) => {
+  const t = await watch(page);
+  await addWidgets(page, [{ src: MODEL_URL, size: '32', backend: 'webgpu', solver: 'rk4' }], true);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  await expect.poll(async () => (await widget(page, '#w0')).steps, { timeout: 30_000 }).toBeGreaterThan(4);
+  // Paused, the state stops changing; the Player reads it back within 1.25 periods of 3 s.
+  await page.locator('#w0').evaluate((el) => el.setAttribute('paused', ''));
+  await page.waitForTimeout(4500);
+  const paused = (await widget(page, '#w0')).steps;
+  const state = (): Promise<number[]> =>
+    page.locator('#w0').evaluate(async (el) => Array.from(await (el as HTMLElement & { engine: { readState(): Promise<Float32Array> } }).engine.readState()));
+  const before = await state();
+  await page.locator('#w0').evaluate((el) => (el as HTMLElement & { engine: { device: GPUDevice } }).engine.device.destroy());
+  await expect.poll(async () => (await widget(page, '#w0')).events, { timeout: 30_000 }).toEqual(['nca-ready', 'nca-devicelost', 'nca-ready recovered']);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'paused');
+  // Restored, not restarted: the same step count and the same state, on a new device.
+  expect((await widget(page, '#w0')).steps).toBe(paused);
+  expect(await state()).toEqual(before);
+  expect((await widget(page, '#w0')).backend).toBe('webgpu');
+  expect(t.errors).toEqual([]);
+  expect(await rejections(page)).toEqual([]);
+});
+
 test('widget: when neither a new device nor the CPU engine can be had it shows the error, and a click or a new seed tries again', async ({ page }) => {
   const t = await watch(page);
   // The model without its field.onnx: no CPU engine to fall back on.

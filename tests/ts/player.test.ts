@@ -143,6 +143,25 @@ describe('Player on the CPU engine', () => {
     }
   });
 
+  it('a diverged single lane stops the loop; a change of its settings restarts it and the loop runs again', async () => {
+    const frames = new ManualFrames();
+    let settings: EngineOptions = { ...base, divergenceBound: 0.1 };
+    const player = new Player(loaded, { engineOptions: () => settings, backend: 'cpu', frames, stepsPerFrame: 4 });
+    try {
+      await player.start();
+      await frames.run(player);
+      expect(player.lanes[0]!.diverged).toBeDefined();
+      expect(frames.waiting).toBe(0);
+      settings = { ...settings, dt: 0.25 };
+      player.configure();
+      await player.idle();
+      expect(player.lanes[0]).toMatchObject({ steps: 0, diverged: undefined });
+      expect(frames.waiting).toBe(1);
+    } finally {
+      player.destroy();
+    }
+  });
+
   it('a start that fails rejects with the typed error and leaves the Player in error', async () => {
     const player = new Player({ model: golden.model }, { engineOptions: () => base, backend: 'cpu', frames: new ManualFrames() });
     await expect(player.start()).rejects.toThrow(/field\.onnx/);
