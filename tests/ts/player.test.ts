@@ -5,6 +5,7 @@ import { seededState } from '../../src/engine/noise.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { sharedDeviceLeases } from '../../src/host/backend.js';
 import { type FrameScheduler, Player, type PlayerEvents } from '../../src/host/player.js';
+import type { PlayerLane } from '../../src/host/player-lane.js';
 import { LossBudget } from '../../src/host/recovery-policy.js';
 import { loadGolden } from './helpers/fixtures.js';
 import { describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
@@ -51,6 +52,12 @@ function record<K extends keyof PlayerEvents>(player: Player, type: K): PlayerEv
   return seen;
 }
 
+function laneOf(player: Player, i: number): PlayerLane {
+  const lane = player.lanes[i];
+  if (!lane) throw new Error(`no lane ${i}`);
+  return lane;
+}
+
 const base = { width: 32, height: 32, seed: 5, solver: 'heun', dt: 0.5 } as const;
 
 describe('Player on the CPU engine', () => {
@@ -79,7 +86,7 @@ describe('Player on the CPU engine', () => {
       // Each lane is its own engine with its own settings: lane 1 equals an RK4 engine run alone.
       const alone = await CpuEngine.create(golden.model, golden.onnx, settings[1] ?? base);
       await alone.step(7);
-      expect(Array.from(await player.lanes[1]!.engine.readState())).toEqual(Array.from(await alone.readState()));
+      expect(Array.from(await laneOf(player, 1).engine.readState())).toEqual(Array.from(await alone.readState()));
       alone.destroy();
     } finally {
       player.destroy();
@@ -95,7 +102,7 @@ describe('Player on the CPU engine', () => {
       await frames.run(player);
       settings = { ...settings, dt: 0.25, solver: 'rk4' };
       player.configure();
-      const lane = player.lanes[0]!;
+      const lane = laneOf(player, 0);
       expect(lane.engine).toMatchObject({ dt: 0.25, solver: 'rk4', steps: 2 });
       settings = { ...settings, seed: 9 };
       player.configure();
@@ -121,10 +128,9 @@ describe('Player on the CPU engine', () => {
       await player.start();
       for (let i = 0; i < 3; i++) await frames.run(player);
       expect(diverged.map((d) => d.lane)).toEqual([1]);
-      const [a, b] = player.lanes;
-      expect(a!.steps).toBe(12);
-      expect(b!.diverged).toBeDefined();
-      const stoppedAt = b!.steps;
+      expect(laneOf(player, 0).steps).toBe(12);
+      expect(laneOf(player, 1).diverged).toBeDefined();
+      const stoppedAt = laneOf(player, 1).steps;
       expect(stoppedAt).toBeLessThan(12);
       // Turning to 'reset' with a lane diverged restarts every lane at once.
       player.divergence = 'reset';
@@ -150,7 +156,7 @@ describe('Player on the CPU engine', () => {
     try {
       await player.start();
       await frames.run(player);
-      expect(player.lanes[0]!.diverged).toBeDefined();
+      expect(laneOf(player, 0).diverged).toBeDefined();
       expect(frames.waiting).toBe(0);
       settings = { ...settings, dt: 0.25 };
       player.configure();
@@ -184,7 +190,7 @@ describeGpu('Player after a device loss (Dawn)', gpuHandle, () => {
       await frames.run(player);
       // The second frame read back the state at step 2 before stepping to 4.
       expect(player.lanes.map((l) => l.checkpoint?.steps)).toEqual([2, 2]);
-      const old = player.lanes[0]!.engine as GpuEngine;
+      const old = laneOf(player, 0).engine as GpuEngine;
       old.device.destroy();
       await old.device.lost;
       await new Promise((r) => setTimeout(r, 0));
@@ -199,7 +205,7 @@ describeGpu('Player after a device loss (Dawn)', gpuHandle, () => {
       await frames.run(player);
       expect(player.lanes.map((l) => l.steps)).toEqual([4, 4]);
       await reference.step(4);
-      expect(Array.from(await player.lanes[1]!.engine.readState())).toEqual(Array.from(await reference.readState()));
+      expect(Array.from(await laneOf(player, 1).engine.readState())).toEqual(Array.from(await reference.readState()));
     } finally {
       player.destroy();
       reference.destroy();
@@ -219,7 +225,7 @@ describeGpu('Player after a device loss (Dawn)', gpuHandle, () => {
       await player.start();
       await frames.run(player);
       await frames.run(player);
-      const old = player.lanes[0]!.engine as GpuEngine;
+      const old = laneOf(player, 0).engine as GpuEngine;
       old.device.destroy();
       settings = { ...settings, seed: 11 };
       player.configure();
@@ -227,7 +233,7 @@ describeGpu('Player after a device loss (Dawn)', gpuHandle, () => {
       await new Promise((r) => setTimeout(r, 0));
       await player.idle();
       expect(ready.at(-1)).toMatchObject({ recovered: true, restoredStep: undefined });
-      const lane = player.lanes[0]!;
+      const lane = laneOf(player, 0);
       expect(lane.steps).toBe(0);
       expect(Array.from(await lane.engine.readState())).toEqual(Array.from(seededState(11, golden.model.channels, 32, 32, golden.model.noiseLevel)));
     } finally {
