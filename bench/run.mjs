@@ -4,11 +4,13 @@
 // configurations (one thread, two threads, and the legacy engine), interleaved
 // in slices so that other load on the machine hits them alike. A script, not a test.
 //   --node-only, --browser-only, --cpu-only (only the CPU engine comparison),
-//   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 9)
+//   --sizes=64,128 (default 64,128,256), --rounds=N (slices per CPU configuration, default 9),
+//   --out=PATH (default docs/benchmarks/engines-latest.md), --no-write (print only)
 import { existsSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
 import { resolve } from 'node:path';
 import { createServer } from 'vite';
+import { writeBenchReport } from './report.mjs';
 
 const root = resolve(import.meta.dirname, '..');
 const args = new Set(process.argv.slice(2));
@@ -19,6 +21,8 @@ const option = (name, fallback) => {
 const sizes = option('sizes', '64,128,256').split(',').map(Number);
 const rounds = Number(option('rounds', '9'));
 const cpuOnly = args.has('--cpu-only');
+const out = resolve(root, option('out', 'docs/benchmarks/engines-latest.md'));
+const started = new Date();
 const modelDir = process.env.NCA_BENCH_MODEL ?? resolve(root, 'tests/fixtures/golden');
 const ICDS = ['/usr/share/vulkan/icd.d/lvp_icd.x86_64.json', '/usr/lib/chromium/vk_swiftshader_icd.json'];
 if (!process.env.VK_ICD_FILENAMES) {
@@ -64,9 +68,18 @@ try {
   await server.close();
 }
 
-printTable(rows, adapters);
+const summary = [];
+summarise(rows, adapters, (line) => {
+  summary.push(line);
+  console.log(line);
+});
+if (!args.has('--no-write')) {
+  const command = ['node bench/run.mjs', ...process.argv.slice(2)].join(' ');
+  log(`wrote ${writeBenchReport(out, { title: 'Engine benchmark: steps per second', command, started, lines: summary })}`);
+}
 
-function printTable(rows, adapters) {
+/** The table and its notes, line by line, to `print`. */
+function summarise(rows, adapters, print) {
   const engines = [...new Set(rows.map((r) => `${r.env}|${r.engine}`))];
   const cols = [];
   for (const size of sizes) for (const solver of ['euler', 'heun', 'rk4']) cols.push({ size, solver });
@@ -81,17 +94,17 @@ function printTable(rows, adapters) {
   });
   const widths = head.map((h, i) => Math.max(h.length, ...lines.map((l) => l[i].length)));
   const row = (cells) => `| ${cells.map((c, i) => (i < 2 ? c.padEnd(widths[i]) : c.padStart(widths[i]))).join(' | ')} |`;
-  console.log('\nNCA steps per second (higher is better)');
-  for (const [env, name] of Object.entries(adapters)) console.log(`  ${env} adapter: ${name}`);
-  console.log(row(head));
-  console.log(`|${widths.map((w, i) => (i < 2 ? '-'.repeat(w + 2) : `${'-'.repeat(w + 1)}:`)).join('|')}|`);
-  for (const l of lines) console.log(row(l));
+  print('NCA steps per second (higher is better)');
+  for (const [env, name] of Object.entries(adapters)) print(`  ${env} adapter: ${name}`);
+  print(row(head));
+  print(`|${widths.map((w, i) => (i < 2 ? '-'.repeat(w + 2) : `${'-'.repeat(w + 1)}:`)).join('|')}|`);
+  for (const l of lines) print(row(l));
   const notes = [...new Set(rows.filter((r) => r.note).map((r) => `${r.engine}: ${r.note}`))];
-  for (const n of notes) console.log(`  note: ${n}`);
-  console.log(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
-  for (const line of threadLines) console.log(`  ${line}`);
-  console.log('  CPU engine rows: the median of interleaved slices. Against the legacy engine, same run: the median');
-  console.log('  of the per-round ratios (adjacent slices, so under the same load; interquartile range), and the ratio of best slices:');
+  for (const n of notes) print(`  note: ${n}`);
+  print(`  ${loadBefore} at the start, ${load()} at the end (${((performance.now() - t0) / 1000).toFixed(0)} s)`);
+  for (const line of threadLines) print(`  ${line}`);
+  print('  CPU engine rows: the median of interleaved slices. Against the legacy engine, same run: the median');
+  print('  of the per-round ratios (adjacent slices, so under the same load; interquartile range), and the ratio of best slices:');
   const before = (env) => rows.filter((r) => r.env === env && r.engine.includes('legacy CPU engine'));
   for (const env of ['node', 'chromium']) {
     for (const b of before(env)) {
@@ -103,7 +116,7 @@ function printTable(rows, adapters) {
         const best = Math.max(...(r.samples ?? [r.stepsPerSecond])) / Math.max(...(b.samples ?? [b.stepsPerSecond]));
         return `${label} ${q(0.5).toFixed(2)}x (${q(0.25).toFixed(2)}-${q(0.75).toFixed(2)}), best ${best.toFixed(2)}x`;
       });
-      if (parts.length) console.log(`    ${env} ${b.solver}@${b.size}: ${parts.join('; ')}`);
+      if (parts.length) print(`    ${env} ${b.solver}@${b.size}: ${parts.join('; ')}`);
     }
   }
   // The pre-rewrite reference figures (steps/s at 128 px before it, chromium): a fixed yardstick,
@@ -111,13 +124,13 @@ function printTable(rows, adapters) {
   const REFERENCE = { euler: 67, rk4: 16 };
   for (const [solver, ref] of Object.entries(REFERENCE)) {
     const now = rows.filter((r) => r.env === 'chromium' && r.engine.startsWith('ours: CPU engine (') && r.size === 128 && r.solver === solver);
-    for (const r of now) console.log(`  chromium ${solver}@128 vs the pre-rewrite ${ref} steps/s: ${r.engine.replace(/^ours: /, '')} ${(r.stepsPerSecond / ref).toFixed(2)}x`);
+    for (const r of now) print(`  chromium ${solver}@128 vs the pre-rewrite ${ref} steps/s: ${r.engine.replace(/^ours: /, '')} ${(r.stepsPerSecond / ref).toFixed(2)}x`);
   }
   for (const size of sizes) {
     for (const solver of ['euler', 'heun', 'rk4']) {
       const ours = rows.find((r) => r.env === 'chromium' && r.engine.startsWith('ours: WGSL') && r.size === size && r.solver === solver);
       const ort = rows.find((r) => r.env === 'chromium' && r.engine.startsWith('ORT webgpu') && r.size === size && r.solver === solver);
-      if (ours && ort) console.log(`  chromium ${solver}@${size}: WGSL engine / ORT webgpu = ${(ours.stepsPerSecond / ort.stepsPerSecond).toFixed(1)}x`);
+      if (ours && ort) print(`  chromium ${solver}@${size}: WGSL engine / ORT webgpu = ${(ours.stepsPerSecond / ort.stepsPerSecond).toFixed(1)}x`);
     }
   }
 }
