@@ -112,6 +112,20 @@ export class ModelFetchError extends NcaError {
 }
 
 /**
+ * A file did not arrive within its deadline (a server that stalls after its headers, or sends
+ * a byte a second): the request is aborted, so a page never waits forever for a model.
+ */
+export class FetchTimeoutError extends ModelFetchError {
+  override name = 'FetchTimeoutError';
+  constructor(
+    url: string,
+    readonly timeoutMs: number,
+  ) {
+    super(url, `not received within ${timeoutMs / 1000} s (the request was aborted)`);
+  }
+}
+
+/**
  * A file is larger than its cap (MODEL_LIMITS): refused from its Content-Length, or as soon as
  * the bytes read pass the cap, so no more than the cap is ever held. `size` is the declared
  * length, or the bytes read when the cap was passed (the file is at least that long).

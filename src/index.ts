@@ -35,8 +35,8 @@ export {
 export type { Checkpoint, PlayerCanvas, PlayerLane } from './host/player-lane.js';
 export { type Recovered, recreateEngine } from './host/recover.js';
 export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './host/recovery-policy.js';
-export { type Fetch, fetchCapped } from './load/fetch-capped.js';
-export { type LoadedModel, loadModel, ModelFetchError } from './load/load.js';
+export { DEFAULT_FETCH_TIMEOUT_MS, type Fetch, type FetchOptions, fetchCapped } from './load/fetch-capped.js';
+export { type LoadedModel, type LoadOptions, loadModel, ModelFetchError } from './load/load.js';
 export { resolveFileRef } from './model/file-ref.js';
 export { FILTERS, MODEL_LIMITS, type NcaModel, parseModel, parseModelText, type TrainingInfo } from './model/model.js';
 export { type AdaptiveStats, CONTROLLER, DEFAULT_TOLERANCE, type Tolerance } from './solvers/controller.js';

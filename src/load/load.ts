@@ -2,7 +2,7 @@ import { ModelFetchError, ModelFormatError } from '../errors.js';
 import { resolveFileRef } from '../model/file-ref.js';
 import { MODEL_LIMITS, type NcaModel, parseModelText } from '../model/model.js';
 import { checkFieldOnnx } from '../onnx/field-onnx-check.js';
-import { type Fetch, fetchCapped } from './fetch-capped.js';
+import { type Fetch, type FetchOptions, fetchCapped } from './fetch-capped.js';
 import { checkOnnxDigest } from './onnx-digest.js';
 
 /** A validated model plus the bytes of its field.onnx when it has one. */
@@ -14,18 +14,27 @@ export interface LoadedModel {
 export { ModelFetchError } from '../errors.js';
 export type { Fetch } from './fetch-capped.js';
 
+export interface LoadOptions extends FetchOptions {
+  /** Default: the global fetch. */
+  readonly fetch?: Fetch;
+}
+
 /**
  * Fetches and validates model.json, then its field.onnx (relative to model.json, same origin)
  * if listed, each under its MODEL_LIMITS byte cap. field.onnx must hash to files.onnx_sha256 and
  * be the field graph of model.json's weights (src/onnx/field-onnx-check.ts): every mismatch is a
- * typed error here, never at an engine's first step.
+ * typed error here, never at an engine's first step. Each file has a deadline
+ * (`timeoutMs`, default 30 s: FetchTimeoutError). The second argument may be a fetch (as
+ * before) or the options.
  */
-export async function loadModel(modelUrl: string | URL, fetchFn: Fetch = (u) => fetch(u)): Promise<LoadedModel> {
+export async function loadModel(modelUrl: string | URL, fetchOrOptions: Fetch | LoadOptions = {}): Promise<LoadedModel> {
+  const options: LoadOptions = typeof fetchOrOptions === 'function' ? { fetch: fetchOrOptions } : fetchOrOptions;
+  const fetchFn = options.fetch;
   const base = modelBase(modelUrl);
-  const model = parseModelText(decodeUtf8(await fetchCapped(base.href, MODEL_LIMITS.maxJsonBytes, fetchFn)));
+  const model = parseModelText(decodeUtf8(await fetchCapped(base.href, MODEL_LIMITS.maxJsonBytes, fetchFn, options)));
   const { onnx: ref, onnxSha256 } = model.files;
   if (ref === undefined || onnxSha256 === undefined) return { model };
-  const onnx = await fetchCapped(resolveFileRef(ref, base, 'files.onnx').href, MODEL_LIMITS.maxOnnxBytes, fetchFn);
+  const onnx = await fetchCapped(resolveFileRef(ref, base, 'files.onnx').href, MODEL_LIMITS.maxOnnxBytes, fetchFn, options);
   checkOnnxDigest(onnx, onnxSha256);
   checkFieldOnnx(onnx, model);
   return { model, onnx };

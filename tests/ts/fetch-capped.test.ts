@@ -1,8 +1,9 @@
 import { gzipSync } from 'node:zlib';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { FileTooLargeError, ModelFetchError } from '../../src/errors.js';
+import { FetchTimeoutError, FileTooLargeError, ModelFetchError } from '../../src/errors.js';
 import { fetchCapped } from '../../src/load/fetch-capped.js';
-import { endless, startServer, type TestServer } from './helpers/http-server.js';
+import { loadModel } from '../../src/load/load.js';
+import { endless, startServer, type TestServer, trickle } from './helpers/http-server.js';
 
 // bodies are read as a stream under a cap, after the declared length is
 // checked, against a real HTTP server (node:http) through the platform's fetch.
@@ -87,5 +88,41 @@ describe('fetchCapped', () => {
     const e = await fetchCapped(`${server.origin}/cut`, CAP).catch((x: unknown) => x);
     expect(e).toBeInstanceOf(ModelFetchError);
     expect(e).not.toBeInstanceOf(FileTooLargeError);
+  });
+
+  it('a server that stalls after its headers is cut off at the deadline, with a FetchTimeoutError naming the URL, and the request is aborted', async () => {
+    const stall = trickle(1000, 0, 50);
+    server.route('/stall', stall.route);
+    const url = `${server.origin}/stall`;
+    const t0 = performance.now();
+    const err = await fetchCapped(url, CAP, undefined, { timeoutMs: 400 }).catch((e: unknown) => e);
+    const took = performance.now() - t0;
+    expect(err).toBeInstanceOf(FetchTimeoutError);
+    expect(err).toBeInstanceOf(ModelFetchError);
+    expect(err).toMatchObject({ url, timeoutMs: 400 });
+    expect((err as Error).message).toBe(`${url}: not received within 0.4 s (the request was aborted)`);
+    expect(took).toBeGreaterThanOrEqual(390);
+    await expect.poll(() => stall.closed(), { timeout: 5000 }).toBe(true);
+  });
+
+  it('a body that trickles a byte at a time is cut off at the deadline too, not only an idle connection', async () => {
+    const slow = trickle(1000, 1, 20);
+    server.route('/trickle', slow.route);
+    await expect(fetchCapped(`${server.origin}/trickle`, CAP, undefined, { timeoutMs: 400 })).rejects.toBeInstanceOf(FetchTimeoutError);
+    await expect.poll(() => slow.closed(), { timeout: 5000 }).toBe(true);
+    // The same server, fast enough for its deadline, is read whole.
+    server.route('/quick', trickle(50, 25, 10).route);
+    expect((await fetchCapped(`${server.origin}/quick`, CAP, undefined, { timeoutMs: 5000 })).length).toBe(50);
+  });
+
+  it('a fetch that ignores the abort signal is cut off all the same; a bad deadline is a RangeError', async () => {
+    const never = (): Promise<Response> => new Promise(() => undefined);
+    await expect(fetchCapped('https://example.invalid/x', CAP, never, { timeoutMs: 100 })).rejects.toBeInstanceOf(FetchTimeoutError);
+    for (const bad of [0, -1, Number.NaN]) await expect(fetchCapped('https://example.invalid/x', CAP, never, { timeoutMs: bad })).rejects.toBeInstanceOf(RangeError);
+  });
+
+  it('loadModel takes the deadline for model.json and field.onnx', async () => {
+    server.route('/slow/model.json', trickle(1000, 0, 50).route);
+    await expect(loadModel(`${server.origin}/slow/model.json`, { timeoutMs: 300 })).rejects.toBeInstanceOf(FetchTimeoutError);
   });
 });

@@ -64,3 +64,31 @@ export function endless(chunk: Uint8Array, headers: Record<string, string | numb
   };
   return { route, sent: () => sent };
 }
+
+/**
+ * A server that sends its headers (Content-Length `length`) and then `perTick` bytes every
+ * `tickMs` (0 bytes: it stalls after the headers); `closed()` says whether the client went away.
+ */
+export function trickle(length: number, perTick: number, tickMs: number): { route: Route; closed: () => boolean } {
+  let closed = false;
+  const route: Route = (req, res) => {
+    res.writeHead(200, { 'content-type': 'application/octet-stream', 'content-length': length });
+    res.flushHeaders();
+    let sent = 0;
+    const timer = setInterval(() => {
+      if (perTick === 0 || res.destroyed) return;
+      const n = Math.min(perTick, length - sent);
+      res.write(Buffer.alloc(n, 1));
+      sent += n;
+      if (sent >= length) {
+        clearInterval(timer);
+        res.end();
+      }
+    }, tickMs);
+    req.socket.on('close', () => {
+      closed = true;
+      clearInterval(timer);
+    });
+  };
+  return { route, closed: () => closed };
+}
