@@ -28,24 +28,31 @@ export async function fetchCapped(url: string, cap: number, fetchFn: Fetch = (u,
   const timeoutMs = options.timeoutMs ?? DEFAULT_FETCH_TIMEOUT_MS;
   if (!(timeoutMs > 0)) throw new RangeError(`fetch timeout must be a positive number of ms, got ${timeoutMs}`);
   const abort = new AbortController();
-  const timeout = new FetchTimeoutError(url, timeoutMs);
-  const timer = setTimeout(() => abort.abort(timeout), timeoutMs);
+  const error = new FetchTimeoutError(url, timeoutMs);
+  const timer = setTimeout(() => abort.abort(error), timeoutMs);
   // Rejects at the deadline, so a fetch or a read that ignores the signal is cut off too.
-  const expired = new Promise<never>((_, reject) => abort.signal.addEventListener('abort', () => reject(timeout), { once: true }));
+  const expired = new Promise<never>((_, reject) => abort.signal.addEventListener('abort', () => reject(error), { once: true }));
   expired.catch(() => undefined);
   try {
-    return await fetchWithin(url, cap, fetchFn, abort.signal, expired, timeout);
+    return await fetchWithin(url, cap, fetchFn, { signal: abort.signal, expired, error });
   } finally {
     clearTimeout(timer);
   }
 }
 
-async function fetchWithin(url: string, cap: number, fetchFn: Fetch, signal: AbortSignal, expired: Promise<never>, timeout: FetchTimeoutError): Promise<Uint8Array> {
+/** A file's deadline: the signal that aborts its request, a promise that rejects then, and the error it rejects with. */
+interface Deadline {
+  readonly signal: AbortSignal;
+  readonly expired: Promise<never>;
+  readonly error: FetchTimeoutError;
+}
+
+async function fetchWithin(url: string, cap: number, fetchFn: Fetch, deadline: Deadline): Promise<Uint8Array> {
   let response: Response;
   try {
-    response = await Promise.race([fetchFn(url, { signal }), expired]);
+    response = await Promise.race([fetchFn(url, { signal: deadline.signal }), deadline.expired]);
   } catch (e) {
-    if (signal.aborted) throw timeout;
+    if (deadline.signal.aborted) throw deadline.error;
     throw new ModelFetchError(url, errorText(e));
   }
   if (!response.ok) {
@@ -60,16 +67,16 @@ async function fetchWithin(url: string, cap: number, fetchFn: Fetch, signal: Abo
     throw new FileTooLargeError(url, cap, declared, true);
   }
   if (response.body === null) return new Uint8Array(0);
-  return readCapped(response.body, url, cap, signal, expired, timeout);
+  return readCapped(response.body, url, cap, deadline);
 }
 
-async function readCapped(body: ReadableStream<Uint8Array>, url: string, cap: number, signal: AbortSignal, expired: Promise<never>, timeout: FetchTimeoutError): Promise<Uint8Array> {
+async function readCapped(body: ReadableStream<Uint8Array>, url: string, cap: number, deadline: Deadline): Promise<Uint8Array> {
   const reader = body.getReader();
   const chunks: Uint8Array[] = [];
   let total = 0;
   try {
     for (;;) {
-      const { done, value } = await Promise.race([reader.read(), expired]);
+      const { done, value } = await Promise.race([reader.read(), deadline.expired]);
       if (done) break;
       total += value.byteLength;
       if (total > cap) throw new FileTooLargeError(url, cap, total, false);
@@ -77,7 +84,7 @@ async function readCapped(body: ReadableStream<Uint8Array>, url: string, cap: nu
     }
   } catch (e) {
     await reader.cancel().catch(() => undefined);
-    if (signal.aborted) throw timeout;
+    if (deadline.signal.aborted) throw deadline.error;
     throw e instanceof NcaError ? e : new ModelFetchError(url, `reading the body failed (${errorText(e)})`);
   }
   const out = new Uint8Array(total);
