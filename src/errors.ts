@@ -94,6 +94,24 @@ export class DeviceLostError extends NcaError {
 }
 
 /** The CPU engine needs the exported field.onnx, and none was given. */
+/**
+ * An engine could not start for a reason of the platform, not of the model or the options:
+ * onnxruntime-web's wasm refused (a Content-Security-Policy without 'wasm-unsafe-eval', a
+ * blocked worker, out of memory), or the WebGPU engine's device refused its buffers or
+ * pipelines. `cause` holds what the platform threw. Under backend 'auto' the other engine is
+ * tried next.
+ */
+export class EngineStartError extends NcaError {
+  override name = 'EngineStartError';
+  constructor(
+    readonly backend: 'webgpu' | 'cpu',
+    message: string,
+    options?: { cause?: unknown },
+  ) {
+    super(message, options);
+  }
+}
+
 export class OnnxMissingError extends NcaError {
   override name = 'OnnxMissingError';
 }

@@ -22,7 +22,7 @@ export {
   isBackendPreference,
   leaseSharedDevice,
 } from './host/backend.js';
-export { type AnyEngine, type CreateEngineOptions, createEngine } from './host/factory.js';
+export { type AnyEngine, type CreateEngineOptions, createEngine, type StartedEngine, startEngine } from './host/factory.js';
 export {
   type DivergencePolicy,
   type FrameScheduler,

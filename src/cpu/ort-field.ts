@@ -1,5 +1,5 @@
 import type * as Ort from 'onnxruntime-web/wasm';
-import { EngineConfigError, ModelFormatError } from '../errors.js';
+import { EngineConfigError, EngineStartError, ModelFormatError } from '../errors.js';
 
 // The update field f(s) through onnxruntime-web's wasm backend on the exported field.onnx
 // (docs/model-format.md). The wasm-only build (`onnxruntime-web/wasm`, a 14.8 MB .wasm)
@@ -92,12 +92,21 @@ export async function loadOrt(requested?: number): Promise<LoadedOrt> {
     (e: unknown) => {
       // A chunk that failed to arrive (offline) is asked for again by the next engine.
       loaded = undefined;
-      throw e;
+      throw new EngineStartError('cpu', `the CPU engine could not start: onnxruntime-web could not be loaded (${e instanceof Error ? e.message : String(e)})`, { cause: e });
     },
   );
   const got = await loaded;
   if (got.threads.count === plan.count) return got;
   return { ort: got.ort, threads: { count: got.threads.count, reason: `${got.threads.reason}; asked for ${plan.count}, but onnxruntime-web starts once per page` } };
+}
+
+/** What onnxruntime-web's start-up error means for the page, in one line. */
+function startFailure(e: unknown): string {
+  const text = e instanceof Error ? e.message : String(e);
+  if (/CompileError|WebAssembly|wasm-unsafe-eval|Content Security Policy/i.test(text)) {
+    return `the page refused to compile WebAssembly (a Content-Security-Policy needs 'wasm-unsafe-eval' in script-src for the CPU engine): ${text}`;
+  }
+  return `onnxruntime-web failed (${text})`;
 }
 
 export class OrtField {
@@ -122,7 +131,13 @@ export class OrtField {
   /** A field over C x H x W states; `threads` asks for a wasm thread count (see planThreads). */
   static async create(onnx: Uint8Array, channels: number, height: number, width: number, threads?: number): Promise<OrtField> {
     const { ort, threads: got } = await loadOrt(threads);
-    const session = await ort.InferenceSession.create(onnx, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+    let session: Ort.InferenceSession;
+    try {
+      session = await ort.InferenceSession.create(onnx, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+    } catch (e) {
+      // loadModel has checked the graph, so what fails here is the platform: say which part.
+      throw new EngineStartError('cpu', `the CPU engine could not start: ${startFailure(e)}`, { cause: e });
+    }
     return new OrtField(ort, session, [1, channels, height, width], got);
   }
 

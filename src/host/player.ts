@@ -3,8 +3,8 @@ import { Emitter } from '../engine/events.js';
 import { DeviceLostError } from '../errors.js';
 import { defaultGpu } from '../gpu/device.js';
 import type { LoadedModel } from '../load/load.js';
-import { type BackendChoice, type BackendPreference, chooseBackend, forgetFailedProbe } from './backend.js';
-import { type AnyEngine, createEngine } from './factory.js';
+import { type BackendChoice, type BackendPreference, forgetFailedProbe } from './backend.js';
+import { type AnyEngine, createEngine, startEngine } from './factory.js';
 import { Lane, type PlayerCanvas, type PlayerLane } from './player-lane.js';
 import { type Recovered, recreateEngine } from './recover.js';
 import { LossBudget } from './recovery-policy.js';
@@ -160,14 +160,25 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
     // A start asks WebGPU again: a device that could not be had (after a loss) may be back.
     if (this.gpu && this.options.backend !== 'cpu') forgetFailedProbe(this.gpu);
     const built: Lane<C>[] = [];
+    const gpu = this.gpu ? { gpu: this.gpu } : {};
     try {
-      const choice = await chooseBackend(this.options.backend ?? 'auto', this.gpu);
-      for (let i = 0; i < (this.options.lanes ?? 1) && !this.destroyed; i++) {
+      // Lane 0 decides the backend ('auto' falls through to the other engine when one cannot start); the others follow it.
+      const first = this.options.engineOptions(0);
+      // A Player destroyed meanwhile mounts nothing: the engine goes at once.
+      const keep = (i: number, engine: AnyEngine, opts: EngineOptions): void => {
+        if (this.destroyed) {
+          engine.destroy();
+          throw new Error('destroyed while starting');
+        }
+        built.push(this.mountLane(i, engine, opts));
+      };
+      const started = await startEngine(this.loaded, { ...first, backend: this.options.backend ?? 'auto', ...gpu });
+      keep(0, started.engine, first);
+      for (let i = 1; i < (this.options.lanes ?? 1); i++) {
         const opts = this.options.engineOptions(i);
-        built.push(this.mountLane(i, await createEngine(this.loaded, { ...opts, backend: choice.backend, ...(this.gpu ? { gpu: this.gpu } : {}) }), opts));
+        keep(i, await createEngine(this.loaded, { ...opts, backend: started.choice.backend, ...gpu }), opts);
       }
-      if (this.destroyed) throw new Error('destroyed while starting');
-      this.choice = choice;
+      this.choice = started.choice;
     } catch (e) {
       for (const l of built) l.engine.destroy();
       if (this.destroyed) return;

@@ -73,18 +73,47 @@ test("CSP with 'wasm-unsafe-eval': the CPU engine runs under it with no violatio
   expect(errors).toEqual([]);
 });
 
-test("CSP default-src 'self' without 'wasm-unsafe-eval': the CPU engine cannot start and the widget says so as an nca-error", async ({ page }) => {
+test("CSP default-src 'self' without 'wasm-unsafe-eval': the CPU engine cannot start and the widget says so as a typed nca-error", async ({ page }) => {
   const violations = await watchCsp(page);
   await page.addInitScript(() => {
-    document.addEventListener('nca-error', () => document.documentElement.setAttribute('data-nca-error', '1'), true);
+    document.addEventListener(
+      'nca-error',
+      (e) => {
+        const error = (e as CustomEvent<{ error?: { name?: string } }>).detail.error;
+        document.documentElement.setAttribute('data-nca-error', error?.name ?? 'untyped');
+      },
+      true,
+    );
   });
   await page.goto(await withCsp(page, '/tests/e2e/pages/widget-csp-cpu.html', "default-src 'self'"));
   await expect(page.locator('#cpu')).toHaveAttribute('state', 'error', { timeout: 60_000 });
-  await expect(page.locator('html')).toHaveAttribute('data-nca-error', '1');
+  await expect(page.locator('html')).toHaveAttribute('data-nca-error', 'EngineStartError');
+  await expect(page.locator('#cpu').locator('.msg')).toContainText(
+    "the CPU engine could not start: the page refused to compile WebAssembly (a Content-Security-Policy needs 'wasm-unsafe-eval'",
+  );
   // Only the policy's own refusal of WebAssembly, no style violation.
   const v = await violations();
   expect(v.length).toBeGreaterThan(0);
   expect(v.filter((x) => /style/i.test(x))).toEqual([]);
+});
+
+test("CSP without 'wasm-unsafe-eval', backend auto on a software adapter: the CPU engine cannot start, so the WebGPU engine runs and says why", async ({ page }) => {
+  const errors = captureErrors(page);
+  await page.goto(await withCsp(page, '/tests/e2e/pages/widget-csp-auto.html', "default-src 'self'"));
+  await expect(page.locator('#auto')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  await expect(page.locator('#auto')).toHaveAttribute('data-backend', 'webgpu');
+  await expect.poll(async () => (await rendered(page, '#auto')).steps, { timeout: 30_000 }).toBeGreaterThan(4);
+  const reason = await page.locator('#auto').evaluate((el) => (el as HTMLElement & { backendReason: string }).backendReason);
+  expect(reason).toMatch(/^WebGPU engine on .+: the CPU engine could not start: the page refused to compile WebAssembly/);
+  // The browser's and onnxruntime's own lines about the refused WebAssembly, nothing of the widget's.
+  expect(errors.filter((e) => !/CompileError|Content Security Policy|falling back to ArrayBuffer instantiation/.test(e))).toEqual([]);
+  expect(errors.some((e) => e.startsWith('<noise-nca>'))).toBe(false);
+});
+
+test("CSP with 'wasm-unsafe-eval', backend auto on a software adapter: the CPU engine, as without a policy", async ({ page }) => {
+  await page.goto(await withCsp(page, '/tests/e2e/pages/widget-csp-auto.html', "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'"));
+  await expect(page.locator('#auto')).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  await expect(page.locator('#auto')).toHaveAttribute('data-backend', 'cpu');
 });
 
 interface NcaErrorSeen {
