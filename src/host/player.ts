@@ -251,9 +251,10 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
     this.kick();
   }
 
-  /** Every lane back to its seed's noise, with the settings (and seed) the host holds now. */
+  /** Every lane back to its seed's noise, with the settings (and seed) the host holds now; after a failed frame, a retry. */
   reset(): Promise<void> {
     const done = this.run(async () => {
+      if (this.state === 'error' && this.lanesNow.length > 0 && !this.lost) this.state = 'running';
       for (const lane of this.lanesNow) {
         if (lane.lost) continue;
         lane.apply(this.options.engineOptions(lane.index));
