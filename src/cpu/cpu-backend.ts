@@ -4,6 +4,7 @@ import { seededState } from '../engine/noise.js';
 import { expandPositive, type ScalarOrMap } from '../engine/params.js';
 import { stateToRgba } from '../engine/render-rgba.js';
 import { EngineConfigError } from '../errors.js';
+import type { FirstStage } from '../solvers/adaptive.js';
 import { runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from '../solvers/solver.js';
 import { combineInto, errorNorm, findDivergence } from './cpu-math.js';
 import type { OrtField } from './ort-field.js';
@@ -31,8 +32,6 @@ export class CpuBackend implements EngineBackend {
   private readonly k: Float32Array[] = [];
   private plan!: StepPlan;
   private dtMap!: Float32Array;
-  /** k[0] holds f(state) (FSAL, or a rejected attempt, kept it). */
-  private k1Known = false;
 
   constructor(
     private readonly field: OrtField,
@@ -47,7 +46,6 @@ export class CpuBackend implements EngineBackend {
 
   setPlan(plan: StepPlan): void {
     this.plan = plan;
-    this.k1Known = false;
   }
 
   setDt(dt: Float32Array): void {
@@ -62,40 +60,34 @@ export class CpuBackend implements EngineBackend {
     const [w, h] = scalar ? [1, 1] : [width, height];
     const inverse = (v: ScalarOrMap, name: string): Float32Array => expandPositive(v, name, typeof v === 'number' ? w : width, typeof v === 'number' ? h : height, (x) => 1 / x);
     this.field.setInverseSpacing(inverse(dx, 'dx'), inverse(dy, 'dy'));
-    this.k1Known = false;
   }
 
   setAngle(angle: ScalarOrMap): void {
     // A scalar stays a [1,1,1,1] tensor (the graph broadcasts it); a map is already a float32 copy.
     this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
-    this.k1Known = false;
   }
 
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {
-    if (n > 0) this.k1Known = false;
     await runSteps(this.plan, n, this.stepBackend(this.dtMap));
     return check ? findDivergence(this.state, this.grid.divergenceBound) : null;
   }
 
   /** One attempt of the adaptive plan: the stages into 'next' (k[0] kept when known), then the error norm in TypeScript. */
-  async attempt(h: number, rtol: number, atol: number): Promise<number> {
+  async attempt(h: number, rtol: number, atol: number, first: FirstStage): Promise<number> {
     const adaptive = this.plan.adaptive;
     if (!adaptive) throw new EngineConfigError('solver', 'attempt() needs an adaptive solver');
-    await runAttempt(this.plan, this.stepBackend(this.stepDt(h)), this.k1Known ? 1 : 0);
-    this.k1Known = true;
+    this.takeLastStage(first);
+    await runAttempt(this.plan, this.stepBackend(this.stepDt(h)), first === 'none' ? 0 : 1);
     return errorNorm(adaptive.error, this.k, h, this.state, this.next, rtol, atol);
   }
 
   accept(): void {
     [this.state, this.next] = [this.next, this.state];
-    const fsal = this.plan.adaptive?.fsal === true;
-    if (fsal) this.k[0] = this.k[this.plan.stages - 1] as Float32Array;
-    this.k1Known = fsal;
   }
 
-  async startingFields(): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
-    if (!this.k1Known) this.k[0] = await this.field.evaluate(this.state);
-    this.k1Known = true;
+  async startingFields(first: FirstStage): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
+    this.takeLastStage(first);
+    if (first === 'none') this.k[0] = await this.field.evaluate(this.state);
     return { state: this.state.slice(), k1: (this.k[0] as Float32Array).slice() };
   }
 
@@ -105,7 +97,6 @@ export class CpuBackend implements EngineBackend {
   }
 
   seed(seed: number): void {
-    this.k1Known = false;
     const { channels, height, width, noiseLevel } = this.grid;
     this.state.set(seededState(seed, channels, height, width, noiseLevel));
   }
@@ -115,7 +106,6 @@ export class CpuBackend implements EngineBackend {
   }
 
   write(state: Float32Array): void {
-    this.k1Known = false;
     this.state.set(state);
   }
 
@@ -145,6 +135,11 @@ export class CpuBackend implements EngineBackend {
   destroy(idle: Promise<unknown>): void {
     // Release after queued work finishes, so an in-flight step never sees a dead session.
     void idle.then(() => this.field.release()).catch(() => undefined);
+  }
+
+  /** An accepted FSAL step's last k is the new state's k[0] (the array itself: k[last] is rewritten by the next attempt, not in place). */
+  private takeLastStage(first: FirstStage): void {
+    if (first === 'last') this.k[0] = this.k[this.plan.stages - 1] as Float32Array;
   }
 
   /** One step size for the whole grid, as a dt map. */

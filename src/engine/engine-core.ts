@@ -1,6 +1,6 @@
 import { EngineConfigError, EngineDestroyedError, ModelRangeError } from '../errors.js';
 import type { NcaModel } from '../model/model.js';
-import { type AdaptiveBackend, advanceAdaptive } from '../solvers/adaptive.js';
+import { type AdaptiveBackend, advanceAdaptive, type FirstStage } from '../solvers/adaptive.js';
 import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type Tolerance } from '../solvers/controller.js';
 import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from '../solvers/pairs.js';
 import { planPair, planStep, type StepPlan } from '../solvers/solver.js';
@@ -25,7 +25,9 @@ export function defaultSolver(model: NcaModel): SolverName {
 /**
  * What an engine kind supplies: the state, the kernels that advance it, and their settings.
  * EngineCore validates every input and calls these only from its work queue (the setters
- * too), one call at a time, so a backend never sees a setting change inside a step.
+ * too), one call at a time, so a backend never sees a setting change inside a step. It also
+ * keeps where f(state) is (FirstStage) and hands it to each attempt, so no backend tracks
+ * which of its calls invalidate k[0].
  */
 export interface EngineBackend extends AdaptiveBackend {
   /**
@@ -85,6 +87,8 @@ export abstract class EngineCore implements NcaEngine {
   private appliedTol: Tolerance = DEFAULT_TOLERANCE;
   /** The adaptive controller of the running plan (queue side); undefined for a fixed-step solver. */
   private controller: Controller | undefined;
+  /** Where the backend holds f(state) (queue side): anything that changes the state or the field forgets it. */
+  private first: FirstStage = 'none';
   private seedValue: number;
   private stepCount = 0;
   private isDestroyed = false;
@@ -161,13 +165,18 @@ export abstract class EngineCore implements NcaEngine {
       const controller = this.controller;
       const pair = this.running.adaptive?.pair;
       if (controller && pair) {
-        const run = await advanceAdaptive(this.impl, controller, pair, controller.tolerance, n);
+        const first = this.first;
+        // Until the run returns: an attempt that fails midway leaves the stages' k half written.
+        this.first = 'none';
+        const run = await advanceAdaptive(this.impl, controller, pair, controller.tolerance, n, first);
+        this.first = run.first;
         this.stepCount += run.accepted;
         const reason = await this.impl.run(0, !this.divergedLatch || run.failure !== undefined);
         if (reason !== null) this.reportDivergence(reason, this.stepCount);
         else if (run.failure) this.reportDivergence('stepsize', this.stepCount, run.failure.message);
         return;
       }
+      if (n > 0) this.first = 'none';
       const reason = await this.impl.run(n, !this.divergedLatch);
       this.stepCount += n;
       if (reason !== null) this.reportDivergence(reason, this.stepCount);
@@ -179,6 +188,7 @@ export abstract class EngineCore implements NcaEngine {
     if (seed !== undefined) this.seedValue = checkSeed(seed);
     const s = this.seedValue;
     return this.enqueue(() => {
+      this.first = 'none';
       this.impl.seed(s);
       this.restartController();
       this.stepCount = 0;
@@ -198,6 +208,7 @@ export abstract class EngineCore implements NcaEngine {
     if (state.length !== n) throw new EngineConfigError('state', `must hold ${n} values (C x H x W), got ${state.length}`);
     const copy = state.slice();
     return this.enqueue(() => {
+      this.first = 'none';
       this.impl.write(copy);
       return this.impl.flush();
     });
@@ -236,7 +247,10 @@ export abstract class EngineCore implements NcaEngine {
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
     this.alive('setSpacing');
     const [x, y] = this.spacing(dx, dy);
-    this.enqueueSetting(() => this.impl.setSpacing(x, y));
+    this.enqueueSetting(() => {
+      this.first = 'none';
+      this.impl.setSpacing(x, y);
+    });
   }
 
   /** Validated now; takes effect after the work queued before it (a step in flight keeps its angle). */
@@ -244,7 +258,10 @@ export abstract class EngineCore implements NcaEngine {
     this.alive('setAngle');
     const a = this.checkAngle(angle);
     this.angleValue = a;
-    this.enqueueSetting(() => this.impl.setAngle(a));
+    this.enqueueSetting(() => {
+      this.first = 'none';
+      this.impl.setAngle(a);
+    });
   }
 
   /** Draws the latest state: a 'webgpu' canvas for the WebGPU engine, a '2d' one for the CPU engine. */
@@ -270,6 +287,7 @@ export abstract class EngineCore implements NcaEngine {
 
   /** Installs a plan in the backend (queue side) with a fresh controller for an adaptive one. */
   private install(plan: StepPlan): void {
+    this.first = 'none';
     this.impl.setPlan(plan);
     this.running = plan;
     this.restartController();

@@ -3,6 +3,7 @@ import type { EngineBackend } from '../engine/engine-core.js';
 import type { ScalarOrMap } from '../engine/params.js';
 import { DeviceLostError, EngineConfigError } from '../errors.js';
 import type { NcaModel } from '../model/model.js';
+import type { FirstStage } from '../solvers/adaptive.js';
 import { PAIRS } from '../solvers/pairs.js';
 import { runAttempt, runSteps, type StepBackend, type StepPlan } from '../solvers/solver.js';
 import { TABLEAUX } from '../solvers/tableaux.js';
@@ -75,15 +76,15 @@ export class GpuBackend implements EngineBackend {
   private k: KBuffer | undefined;
   /** Stage slots in `k` (0 before the first plan). */
   private kStages = 0;
-  /** An FSAL pair's last k, kept by each attempt; copied to k[0] when the attempt is accepted. */
+  /**
+   * An FSAL pair's last k, copied out by each attempt (a copy within one buffer is not
+   * allowed); it goes to k[0] when EngineCore says f(state) is in the last stage.
+   */
   private readonly fsalK: GPUBuffer;
   private plan!: StepPlan;
   /** The caller's dt map (an adaptive attempt overwrites the GPU copy with its own step size). */
   private userDt: Float32Array | undefined;
   private dtIsUser = true;
-  /** k[0] = f(state) is in the k buffer (or will be once `fsalPending` is copied). */
-  private k1Known = false;
-  private fsalPending = false;
   /** Which of the two state buffers holds the current state. */
   private current = 0;
   private lost: DeviceLostError | undefined;
@@ -163,7 +164,6 @@ export class GpuBackend implements EngineBackend {
     this.combine.setPlan(plan);
     if (plan.adaptive) this.errorNorm.setTerms(plan.adaptive.error);
     this.plan = plan;
-    this.forgetK1();
   }
 
   setDt(dt: Float32Array): void {
@@ -174,18 +174,15 @@ export class GpuBackend implements EngineBackend {
 
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
     this.field.setSpacing(dx, dy);
-    this.forgetK1();
   }
 
   setAngle(angle: ScalarOrMap): void {
     this.field.setAngle(angle);
-    this.forgetK1();
   }
 
   /** Encodes all n steps and the divergence check into one submission; the check always runs (it is cheap). */
   async run(n: number, _check: boolean): Promise<DivergedEvent['reason'] | null> {
     if (n > 0) {
-      this.forgetK1();
       if (!this.dtIsUser && this.userDt) this.combine.setDt(this.userDt);
       this.dtIsUser = true;
     }
@@ -210,20 +207,19 @@ export class GpuBackend implements EngineBackend {
    * the error norm's two reduction passes and, for an FSAL pair, a copy of the last k; then
    * one float read back. The state buffer is untouched, the proposal is in the other one.
    */
-  async attempt(h: number, rtol: number, atol: number): Promise<number> {
+  async attempt(h: number, rtol: number, atol: number, first: FirstStage): Promise<number> {
     const adaptive = this.plan.adaptive;
     if (!adaptive) throw new EngineConfigError('solver', 'attempt() needs an adaptive solver');
     this.setStepDt(h);
     this.errorNorm.setStep(h, rtol, atol);
-    const encoder = this.encoder(`nca attempt dt ${h}`);
+    const encoder = this.encoder(`nca attempt dt ${h}`, first);
     const pass = encoder.beginComputePass({ label: 'nca attempt' });
-    void runAttempt(this.plan, this.encodeBackend(pass), this.k1Known ? 1 : 0);
+    void runAttempt(this.plan, this.encodeBackend(pass), first === 'none' ? 0 : 1);
     this.errorNorm.encode(pass, this.currentState(), this.nextState());
     pass.end();
     if (adaptive.fsal) encoder.copyBufferToBuffer(this.kBuffer().buffer, (this.plan.stages - 1) * this.kStride, this.fsalK, 0, this.bytesPerState);
     this.errorNorm.copyOut(encoder);
     this.device.queue.submit([encoder.finish()]);
-    this.k1Known = true;
     try {
       return await this.errorNorm.read();
     } catch (e) {
@@ -233,20 +229,16 @@ export class GpuBackend implements EngineBackend {
 
   accept(): void {
     this.current = 1 - this.current;
-    const fsal = this.plan.adaptive?.fsal === true;
-    this.fsalPending = fsal;
-    this.k1Known = fsal;
   }
 
-  async startingFields(): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
-    const encoder = this.encoder('nca k1');
-    if (!this.k1Known) {
+  async startingFields(first: FirstStage): Promise<{ readonly state: Float32Array; readonly k1: Float32Array }> {
+    const encoder = this.encoder('nca k1', first);
+    if (first === 'none') {
       const pass = encoder.beginComputePass({ label: 'nca k1' });
       this.field.encode(pass, this.currentState(), 0);
       pass.end();
     }
     this.device.queue.submit([encoder.finish()]);
-    this.k1Known = true;
     const state = await this.readPacked(this.currentState(), 0);
     const k1 = await this.readPacked(this.kBuffer().buffer, 0);
     return { state, k1 };
@@ -254,7 +246,7 @@ export class GpuBackend implements EngineBackend {
 
   async fieldAfterEuler(h: number): Promise<Float32Array> {
     this.setStepDt(h);
-    const encoder = this.encoder('nca trial step');
+    const encoder = this.device.createCommandEncoder({ label: 'nca trial step' });
     const pass = encoder.beginComputePass({ label: 'nca trial step' });
     this.combine.encodeEuler(pass, this.currentState(), this.stage);
     this.field.encode(pass, this.stage, 1);
@@ -264,7 +256,6 @@ export class GpuBackend implements EngineBackend {
   }
 
   seed(seed: number): void {
-    this.forgetK1();
     this.current = 0;
     this.seeder.run(seed, this.currentState());
   }
@@ -294,7 +285,6 @@ export class GpuBackend implements EngineBackend {
   }
 
   write(state: Float32Array): void {
-    this.forgetK1();
     this.device.queue.writeBuffer(this.currentState(), 0, packState(state, this.channels, this.width * this.height));
   }
 
@@ -368,10 +358,9 @@ export class GpuBackend implements EngineBackend {
   }
 
   /** A command encoder that first puts an accepted FSAL step's last k into k[0]. */
-  private encoder(label: string): GPUCommandEncoder {
+  private encoder(label: string, first: FirstStage): GPUCommandEncoder {
     const encoder = this.device.createCommandEncoder({ label });
-    if (this.fsalPending) encoder.copyBufferToBuffer(this.fsalK, 0, this.kBuffer().buffer, 0, this.bytesPerState);
-    this.fsalPending = false;
+    if (first === 'last') encoder.copyBufferToBuffer(this.fsalK, 0, this.kBuffer().buffer, 0, this.bytesPerState);
     return encoder;
   }
 
@@ -409,12 +398,6 @@ export class GpuBackend implements EngineBackend {
   private kBuffer(): KBuffer {
     if (!this.k) throw new Error('GpuBackend: no plan installed');
     return this.k;
-  }
-
-  /** k[0] no longer holds f(state) (the state, the spacing, the angle or the plan changed). */
-  private forgetK1(): void {
-    this.k1Known = false;
-    this.fsalPending = false;
   }
 
   /** The step plan's primitives, encoded into one compute pass. */

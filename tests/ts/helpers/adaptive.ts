@@ -135,7 +135,7 @@ export function attemptsOf(c: AdaptiveCase): (AdaptiveAttempt & { readonly accep
 /** Replays a case on a backend already holding the initial state and the pair's plan; the error norm of every attempt. */
 export async function replay(backend: AdaptiveBackend, c: AdaptiveCase): Promise<number[]> {
   const sizer = new ScriptedSizer(attemptsOf(c));
-  const run = await advanceAdaptive(backend, sizer, PAIRS[c.solver], { ...DEFAULT_TOLERANCE, rtol: c.rtol, atol: c.atol }, c.steps.length);
+  const run = await advanceAdaptive(backend, sizer, PAIRS[c.solver], { ...DEFAULT_TOLERANCE, rtol: c.rtol, atol: c.atol }, c.steps.length, 'none');
   if (run.failure) throw run.failure;
   return sizer.errors;
 }
