@@ -8,7 +8,7 @@ override WG_Y: u32 = 8u;
 // Model facts, set by the pipeline (src/gpu/shader-source.ts): vec4 quads per cell, ceil(C / 4).
 override C4: u32;
 
-// CombineParams.coef and .stage hold 8 terms (MAX_COMBINE_TERMS in src/gpu/layout.ts).
+// CombineParams.coef and .stage hold 8 terms (the runtime reads that count from this struct, MAX_COMBINE_TERMS).
 const MAX_TERMS: u32 = 8u;
 
 struct CombineParams {

@@ -11,7 +11,7 @@ override WG_Y: u32 = 8u;
 override C4: u32;
 override CHANNELS: u32;
 
-// ErrorNormParams.coef and .stage hold 8 terms (MAX_COMBINE_TERMS in src/gpu/layout.ts).
+// ErrorNormParams.coef and .stage hold 8 terms, as CombineParams does (MAX_COMBINE_TERMS).
 const MAX_TERMS: u32 = 8u;
 // The largest workgroup (maxComputeInvocationsPerWorkgroup is at least 256).
 const MAX_INVOCATIONS: u32 = 256u;

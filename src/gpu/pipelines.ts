@@ -1,4 +1,5 @@
-import { KERNELS, type KernelName, layoutEntries } from './layout.js';
+import { type ComputeKernelName, KERNEL_NAMES, KERNELS, type KernelName } from './kernels/registry.js';
+import { layoutEntries } from './layout.js';
 import { type ShaderFacts, shaderConstants, shaderSource } from './shader-source.js';
 
 // Pipelines are keyed by compile-time facts only (kernel, channels, hidden, Laplacian split,
@@ -15,7 +16,7 @@ export const DEFAULT_TUNABLES: Tunables = { workgroup: [8, 8] };
 
 export interface KernelPipelines {
   readonly layouts: Readonly<Record<KernelName, GPUBindGroupLayout>>;
-  compute(kernel: Exclude<KernelName, 'render'>): GPUComputePipeline;
+  compute(kernel: ComputeKernelName): GPUComputePipeline;
   render(format: GPUTextureFormat): GPURenderPipeline;
 }
 
@@ -37,17 +38,11 @@ export function getPipelines(device: GPUDevice, facts: ShaderFacts, tunables: Tu
 }
 
 function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: string): KernelPipelines {
-  const layout = (kernel: KernelName, visibility: GPUShaderStageFlags): GPUBindGroupLayout =>
-    device.createBindGroupLayout({ label: `nca ${kernel} layout ${key}`, entries: layoutEntries(kernel, visibility) });
-  const layouts: Record<KernelName, GPUBindGroupLayout> = {
-    field: layout('field', GPUShaderStage.COMPUTE),
-    combine: layout('combine', GPUShaderStage.COMPUTE),
-    seed: layout('seed', GPUShaderStage.COMPUTE),
-    check: layout('check', GPUShaderStage.COMPUTE),
-    render: layout('render', GPUShaderStage.FRAGMENT),
-    errnorm: layout('errnorm', GPUShaderStage.COMPUTE),
-    sum: layout('sum', GPUShaderStage.COMPUTE),
-  };
+  // A render kernel's bindings are read by its fragment stage (the vertex stage draws one triangle from the vertex index).
+  const visibility = (kernel: KernelName): GPUShaderStageFlags => ('compute' in KERNELS[kernel].entry ? GPUShaderStage.COMPUTE : GPUShaderStage.FRAGMENT);
+  const layouts = Object.fromEntries(
+    KERNEL_NAMES.map((kernel) => [kernel, device.createBindGroupLayout({ label: `nca ${kernel} layout ${key}`, entries: layoutEntries(kernel, visibility(kernel)) })]),
+  ) as Record<KernelName, GPUBindGroupLayout>;
   const modules = new Map<KernelName, GPUShaderModule>();
   const module = (kernel: KernelName): GPUShaderModule => {
     let m = modules.get(kernel);
@@ -59,7 +54,6 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
   };
   const computes = new Map<KernelName, GPUComputePipeline>();
   const renders = new Map<GPUTextureFormat, GPURenderPipeline>();
-  const [wgX, wgY] = tunables.workgroup;
   return {
     layouts,
     compute(kernel) {
@@ -68,7 +62,7 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
         p = device.createComputePipeline({
           label: `nca ${kernel} pipeline ${key}`,
           layout: device.createPipelineLayout({ label: `nca ${kernel} pipeline layout ${key}`, bindGroupLayouts: [layouts[kernel]] }),
-          compute: { module: module(kernel), entryPoint: 'main', constants: { WG_X: wgX, WG_Y: wgY, ...shaderConstants(kernel, facts) } },
+          compute: { module: module(kernel), entryPoint: KERNELS[kernel].entry.compute, constants: shaderConstants(kernel, facts, tunables.workgroup) },
         });
         computes.set(kernel, p);
       }
@@ -77,11 +71,12 @@ function build(device: GPUDevice, facts: ShaderFacts, tunables: Tunables, key: s
     render(format) {
       let p = renders.get(format);
       if (!p) {
+        const { vertex, fragment } = KERNELS.render.entry;
         p = device.createRenderPipeline({
           label: `nca render pipeline ${key} ${format}`,
           layout: device.createPipelineLayout({ label: `nca render pipeline layout ${key}`, bindGroupLayouts: [layouts.render] }),
-          vertex: { module: module('render'), entryPoint: 'vs' },
-          fragment: { module: module('render'), entryPoint: 'fs', constants: shaderConstants('render', facts), targets: [{ format }] },
+          vertex: { module: module('render'), entryPoint: vertex },
+          fragment: { module: module('render'), entryPoint: fragment, constants: shaderConstants('render', facts, tunables.workgroup), targets: [{ format }] },
           primitive: { topology: 'triangle-list' },
         });
         renders.set(format, p);

@@ -1,12 +1,6 @@
-import checkWgsl from '../../shaders/check.wgsl?raw';
-import combineWgsl from '../../shaders/combine.wgsl?raw';
-import errorNormWgsl from '../../shaders/error-norm.wgsl?raw';
-import fieldTemplate from '../../shaders/field.wgsl.tmpl?raw';
-import renderWgsl from '../../shaders/render.wgsl?raw';
-import seedWgsl from '../../shaders/seed.wgsl?raw';
-import sumWgsl from '../../shaders/sum.wgsl?raw';
 import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model/model.js';
-import type { KernelName } from './layout.js';
+import { KERNEL_LAYOUTS } from './kernels/layouts.generated.js';
+import { KERNELS, type KernelName } from './kernels/registry.js';
 
 // Model facts reach every kernel the way the tunables do: as `override` constants set at
 // pipeline creation. check, combine, seed and render are valid WGSL as written; only the
@@ -24,18 +18,7 @@ export function channelQuads(channels: number): number {
   return Math.ceil(channels / 4);
 }
 
-/** The model facts' override constants each kernel declares (besides the tunables WG_X, WG_Y). */
-export const KERNEL_OVERRIDES = {
-  field: ['C4', 'HIDDEN', 'LAP_CORNER', 'LAP_ACROSS', 'LAP_ALONG', 'LAP_CENTRE'],
-  combine: ['C4'],
-  seed: ['CHANNELS', 'C4'],
-  check: ['C4'],
-  render: ['C4'],
-  errnorm: ['C4', 'CHANNELS'],
-  sum: [],
-} as const satisfies Record<KernelName, readonly string[]>;
-
-type OverrideName = (typeof KERNEL_OVERRIDES)[KernelName][number];
+type OverrideName = (typeof KERNEL_LAYOUTS)[KernelName]['overrides'][number];
 
 /**
  * Expands each `//@unroll q` ... `//@end` block `count` times, writing the index for
@@ -48,25 +31,21 @@ export function expandUnroll(source: string, count: number): string {
   );
 }
 
-const SOURCES: Readonly<Record<Exclude<KernelName, 'field'>, string>> = {
-  combine: combineWgsl,
-  seed: seedWgsl,
-  check: checkWgsl,
-  render: renderWgsl,
-  errnorm: errorNormWgsl,
-  sum: sumWgsl,
-};
-
-/** The WGSL of a kernel as the pipeline compiles it: the file itself, or the unrolled field template. */
+/** The WGSL of a kernel as the pipeline compiles it: a template unrolled, a plain .wgsl file as it is (it has no blocks). */
 export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
-  return kernel === 'field' ? expandUnroll(fieldTemplate, channelQuads(facts.channels)) : SOURCES[kernel];
+  return expandUnroll(KERNELS[kernel].source, channelQuads(facts.channels));
 }
 
-/** The override constants of a kernel for a model: exactly the ones it declares (WebGPU refuses others). */
-export function shaderConstants(kernel: KernelName, facts: ShaderFacts): Record<string, number> {
+/**
+ * The override constants of a kernel for a model and workgroup size: exactly the ones its WGSL
+ * declares (WebGPU refuses others). A new override name fails to compile here until it has a value.
+ */
+export function shaderConstants(kernel: KernelName, facts: ShaderFacts, workgroup: readonly [number, number]): Record<string, number> {
   // lap_x = [[CORNER, ACROSS, CORNER], [ALONG, CENTRE, ALONG], [CORNER, ACROSS, CORNER]].
   const [corner, across, , along, centre] = LAPLACIAN_SPLITS[facts.laplacianSplit];
   const all: Record<OverrideName, number> = {
+    WG_X: workgroup[0],
+    WG_Y: workgroup[1],
     CHANNELS: facts.channels,
     C4: channelQuads(facts.channels),
     HIDDEN: facts.hidden,
@@ -75,5 +54,6 @@ export function shaderConstants(kernel: KernelName, facts: ShaderFacts): Record<
     LAP_ALONG: along,
     LAP_CENTRE: centre,
   };
-  return Object.fromEntries(KERNEL_OVERRIDES[kernel].map((name) => [name, all[name]]));
+  const declared: readonly OverrideName[] = KERNEL_LAYOUTS[kernel].overrides;
+  return Object.fromEntries(declared.map((name) => [name, all[name]]));
 }

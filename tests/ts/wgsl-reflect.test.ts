@@ -1,79 +1,70 @@
+import { readFileSync, writeFileSync } from 'node:fs';
+import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
-import { ResourceType, WgslReflect } from 'wgsl_reflect/wgsl_reflect.module.js';
-import { KERNELS, type KernelName } from '../../src/gpu/layout.js';
-import { expandUnroll, KERNEL_OVERRIDES, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
+import { WgslReflect } from 'wgsl_reflect/wgsl_reflect.module.js';
+import { KERNEL_LAYOUTS } from '../../src/gpu/kernels/layouts.generated.js';
+import { KERNEL_NAMES, KERNELS } from '../../src/gpu/kernels/registry.js';
+import { expandUnroll, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
 import { LAPLACIAN_SPLITS } from '../../src/model/model.js';
 import { readJson } from './helpers/fixtures.js';
+import { GENERATED_PATH, reflectLayout, renderLayouts } from './helpers/kernel-layouts.js';
 
-// src/gpu/layout.ts is the one source of truth for bindings and uniform layouts; this
-// parses every kernel's WGSL and checks it declares exactly that.
+// The kernels' bindings, uniform structs and override constants come from their WGSL: this
+// reads each kernel as the runtime assembles it and checks src/gpu/kernels/layouts.generated.ts
+// is exactly what that gives (WRITE_KERNEL_LAYOUTS=1, `npm run codegen:wgsl`, rewrites it).
 
-const kernels = Object.keys(KERNELS) as KernelName[];
+const ROOT = join(import.meta.dirname, '..', '..');
 const MODELS = [
   { channels: 12, hidden: 96, laplacianSplit: 'separable' },
   { channels: 5, hidden: 7, laplacianSplit: 'noise-nca' },
 ] as const;
+const WORKGROUP = [8, 4] as const;
 
-function expectedAccess(type: GPUBufferBindingType): { resourceType: ResourceType; access: string } {
-  if (type === 'uniform') return { resourceType: ResourceType.Uniform, access: '' };
-  if (type === 'read-only-storage') return { resourceType: ResourceType.Storage, access: 'read' };
-  return { resourceType: ResourceType.Storage, access: 'read_write' };
-}
+describe('kernel layouts from the WGSL', () => {
+  const reflected = Object.fromEntries(KERNEL_NAMES.map((k) => [k, reflectLayout(k, shaderSource(k, MODELS[0]))]));
+
+  it(`${GENERATED_PATH} is current (run npm run codegen:wgsl)`, () => {
+    const text = renderLayouts(reflected);
+    if (process.env['WRITE_KERNEL_LAYOUTS'] === '1') writeFileSync(join(ROOT, GENERATED_PATH), text);
+    expect(readFileSync(join(ROOT, GENERATED_PATH), 'utf8')).toBe(text);
+  });
+
+  it('lists every kernel of the registry, in its order', () => {
+    expect(Object.keys(KERNEL_LAYOUTS)).toEqual([...KERNEL_NAMES]);
+  });
+
+  it.each(MODELS)('does not depend on the model (channels $channels, hidden $hidden, $laplacianSplit)', (facts) => {
+    for (const k of KERNEL_NAMES) expect(reflectLayout(k, shaderSource(k, facts)), k).toEqual(reflected[k]);
+  });
+
+  it('refuses what the engine cannot bind or encode', () => {
+    const head = 'struct P { a: u32, b: array<vec3f, 2> }\n@group(0) @binding(0) var<uniform> params: P;\n';
+    expect(() => reflectLayout('x', `${head}@compute @workgroup_size(1) fn main() { _ = params.a; }`)).toThrow(/stride 16/);
+    const two = 'struct P { a: u32 }\n@group(0) @binding(0) var<uniform> params: P;\n@group(1) @binding(0) var<uniform> more: P;\n';
+    expect(() => reflectLayout('x', two)).toThrow(/2 bind groups/);
+  });
+});
 
 describe.each(MODELS)('WGSL reflection, channels $channels hidden $hidden', (facts) => {
-  it.each(kernels.map((k) => [k]))('%s bindings match layout.ts', (kernel) => {
+  it.each(KERNEL_NAMES.map((k) => [k]))('%s declares the entry points of its registry entry', (kernel) => {
     const reflect = new WgslReflect(shaderSource(kernel, facts));
-    const groups = reflect.getBindGroups();
-    expect(groups).toHaveLength(1);
-    const declared = (groups[0] ?? []).filter((v) => v !== undefined);
-    const table = KERNELS[kernel].bindings as Record<string, { binding: number; type: GPUBufferBindingType }>;
-    expect(declared.map((v) => v.name).sort()).toEqual(Object.keys(table).sort());
-    for (const v of declared) {
-      const want = table[v.name];
-      expect(want, v.name).toBeDefined();
-      if (!want) continue;
-      expect(v.group).toBe(0);
-      expect(v.binding, v.name).toBe(want.binding);
-      const { resourceType, access } = expectedAccess(want.type);
-      expect(v.resourceType, v.name).toBe(resourceType);
-      if (resourceType === ResourceType.Storage) expect(v.access, v.name).toBe(access);
-    }
+    const entry = KERNELS[kernel].entry as { compute?: string; vertex?: string; fragment?: string };
+    expect(reflect.entry.compute.map((f) => f.name)).toEqual(entry.compute ? [entry.compute] : []);
+    expect(reflect.entry.vertex.map((f) => f.name)).toEqual(entry.vertex ? [entry.vertex] : []);
+    expect(reflect.entry.fragment.map((f) => f.name)).toEqual(entry.fragment ? [entry.fragment] : []);
   });
 
-  it.each(kernels.map((k) => [k]))('%s uniform struct matches layout.ts', (kernel) => {
-    const reflect = new WgslReflect(shaderSource(kernel, facts));
-    const layout = KERNELS[kernel].params;
-    const params = reflect.uniforms.find((u) => u.name === 'params');
-    expect(params?.type.name).toBe(layout.name);
-    const struct = reflect.getStructInfo(layout.name);
-    expect(struct).not.toBeNull();
-    if (!struct) return;
-    expect(struct.size).toBe(layout.size);
-    const members = layout.members as Record<string, { offset: number; type: string }>;
-    expect(struct.members.map((m) => m.name)).toEqual(Object.keys(members));
-    for (const m of struct.members) {
-      const want = members[m.name];
-      expect(m.offset, m.name).toBe(want?.offset);
-      const type = m.isArray ? `${m.format?.name ?? '?'}[${m.count}]` : m.type.name;
-      expect(type, m.name).toBe(want?.type);
-    }
+  it.each(KERNEL_NAMES.map((k) => [k]))('%s gets exactly the override constants it declares', (kernel) => {
+    const declared = new WgslReflect(shaderSource(kernel, facts)).overrides.map((o) => o.name);
+    const constants = shaderConstants(kernel, facts, WORKGROUP);
+    expect(Object.keys(constants).sort()).toEqual(declared.sort());
+    for (const v of Object.values(constants)) expect(Number.isFinite(v)).toBe(true);
   });
 
-  it('each compute kernel has one entry point "main" with the override tunables and model facts', () => {
-    for (const kernel of kernels.filter((k) => k !== 'render')) {
-      const reflect = new WgslReflect(shaderSource(kernel, facts));
-      expect(reflect.entry.compute.map((f) => f.name)).toEqual(['main']);
-      expect(reflect.overrides.map((o) => o.name).sort()).toEqual(['WG_X', 'WG_Y', ...KERNEL_OVERRIDES[kernel]].sort());
+  it('every compute kernel takes the workgroup size as WG_X, WG_Y', () => {
+    for (const kernel of KERNEL_NAMES.filter((k) => 'compute' in KERNELS[k].entry)) {
+      expect(shaderConstants(kernel, facts, WORKGROUP), kernel).toMatchObject({ WG_X: 8, WG_Y: 4 });
     }
-    const render = new WgslReflect(shaderSource('render', facts));
-    expect(render.entry.vertex.map((f) => f.name)).toEqual(['vs']);
-    expect(render.entry.fragment.map((f) => f.name)).toEqual(['fs']);
-    expect(render.overrides.map((o) => o.name).sort()).toEqual([...KERNEL_OVERRIDES.render].sort());
-  });
-
-  it.each(kernels.map((k) => [k]))('%s gets exactly the override constants it declares', (kernel) => {
-    const declared = new WgslReflect(shaderSource(kernel, facts)).overrides.map((o) => o.name).filter((n) => n !== 'WG_X' && n !== 'WG_Y');
-    expect(Object.keys(shaderConstants(kernel, facts)).sort()).toEqual(declared.sort());
   });
 });
 
@@ -83,7 +74,7 @@ describe('model facts as override constants', () => {
 
   it.each(Object.keys(LAPLACIAN_SPLITS).map((s) => [s]))("give the field kernel the %s split's lap_x entries", (split) => {
     const lapX = contract.laplacian_splits[split]?.lap_x ?? [];
-    const c = shaderConstants('field', { channels: 12, hidden: 96, laplacianSplit: split as keyof typeof LAPLACIAN_SPLITS });
+    const c = shaderConstants('field', { channels: 12, hidden: 96, laplacianSplit: split as keyof typeof LAPLACIAN_SPLITS }, WORKGROUP);
     expect([c['LAP_CORNER'], c['LAP_ACROSS'], c['LAP_ALONG'], c['LAP_CENTRE']]).toEqual([lapX[0]?.[0], lapX[0]?.[1], lapX[1]?.[0], lapX[1]?.[1]]);
     // lap_x is symmetric left-right and top-bottom, so four entries describe it.
     expect(lapX.flat()).toEqual([
@@ -101,9 +92,10 @@ describe('model facts as override constants', () => {
 
   it('give channels, quads and hidden width', () => {
     const facts = { channels: 5, hidden: 7, laplacianSplit: 'separable' } as const;
-    expect(shaderConstants('seed', facts)).toEqual({ CHANNELS: 5, C4: 2 });
-    expect(shaderConstants('field', facts)).toMatchObject({ C4: 2, HIDDEN: 7 });
-    for (const k of ['combine', 'check', 'render'] as const) expect(shaderConstants(k, facts)).toEqual({ C4: 2 });
+    expect(shaderConstants('seed', facts, WORKGROUP)).toEqual({ WG_X: 8, WG_Y: 4, CHANNELS: 5, C4: 2 });
+    expect(shaderConstants('field', facts, WORKGROUP)).toMatchObject({ C4: 2, HIDDEN: 7 });
+    for (const k of ['combine', 'check'] as const) expect(shaderConstants(k, facts, WORKGROUP)).toEqual({ WG_X: 8, WG_Y: 4, C4: 2 });
+    expect(shaderConstants('render', facts, WORKGROUP)).toEqual({ C4: 2 });
   });
 });
 

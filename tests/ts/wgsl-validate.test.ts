@@ -2,7 +2,8 @@ import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { NagaError, nagaVersion, parseWgsl, validate } from 'naga-wasm';
 import { describe, expect, it } from 'vitest';
-import { KERNELS, type KernelName, MAX_COMBINE_TERMS } from '../../src/gpu/layout.js';
+import { KERNEL_NAMES, KERNELS } from '../../src/gpu/kernels/registry.js';
+import { MAX_COMBINE_TERMS } from '../../src/gpu/layout.js';
 import { shaderSource } from '../../src/gpu/shader-source.js';
 import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../../src/model/model.js';
 
@@ -11,7 +12,7 @@ import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../../src/model/model.js'
 // Vulkan driver. The kernels other than the field template are valid WGSL as written.
 
 const SHADERS = join(import.meta.dirname, '..', '..', 'shaders');
-const kernels = Object.keys(KERNELS) as KernelName[];
+const kernels = KERNEL_NAMES;
 
 /** naga's report for invalid WGSL, or null when it parses and validates. */
 function nagaErrors(source: string): string | null {
@@ -57,8 +58,10 @@ describe(`WGSL validation (naga ${nagaVersion})`, () => {
     for (const kernel of kernels) expect(nagaErrors(shaderSource(kernel, facts)), kernel).toBeNull();
   });
 
-  it('combine.wgsl takes as many terms as layout.ts says', () => {
-    const source = readFileSync(join(SHADERS, KERNELS.combine.file), 'utf8');
-    expect(source).toMatch(new RegExp(`const MAX_TERMS: u32 = ${MAX_COMBINE_TERMS}u;`));
+  it('combine.wgsl and error-norm.wgsl loop over as many terms as their params hold', () => {
+    for (const kernel of ['combine', 'errnorm'] as const) {
+      const source = readFileSync(join(SHADERS, KERNELS[kernel].file), 'utf8');
+      expect(source, kernel).toMatch(new RegExp(`const MAX_TERMS: u32 = ${MAX_COMBINE_TERMS}u;`));
+    }
   });
 });

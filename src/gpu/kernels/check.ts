@@ -13,7 +13,7 @@ export class CheckKernel {
     private readonly ctx: KernelContext,
     bound: number,
   ) {
-    this.params = uniformBuffer(ctx, 'nca check params', 16);
+    this.params = uniformBuffer(ctx, 'check', 'nca check params');
     this.flag = ctx.res.buffer('nca divergence flag', 4, GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST);
     this.flagRead = ctx.res.buffer('nca divergence flag readback', 4, GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST);
     ctx.device.queue.writeBuffer(this.params, 0, encodeParams('check', { width: ctx.width, height: ctx.height, bound }));

@@ -1,6 +1,6 @@
 import { EngineConfigError } from '../../errors.js';
 import type { StepPlan } from '../../solvers/solver.js';
-import { encodeParams, entries, KERNELS, MAX_COMBINE_TERMS } from '../layout.js';
+import { encodeParams, entries, MAX_COMBINE_TERMS, paramsSize } from '../layout.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext } from './context.js';
 
 // Uniform blocks of the plan's combine ops share one buffer, one 256-byte slot each
@@ -84,7 +84,7 @@ export class CombineKernel {
         label: `nca combine slot ${slot} ${base.label} -> ${out.label}`,
         layout: this.ctx.pipelines.layouts.combine,
         entries: entries('combine', {
-          params: { buffer: this.params, offset: slot * UNIFORM_SLOT, size: KERNELS.combine.params.size },
+          params: { buffer: this.params, offset: slot * UNIFORM_SLOT, size: paramsSize('combine') },
           base: { buffer: base },
           k: { buffer: k.buffer },
           dt: { buffer: this.dt },

@@ -1,5 +1,7 @@
+import { paramsSize } from '../layout.js';
 import type { KernelPipelines } from '../pipelines.js';
 import type { GpuResources } from '../resources.js';
+import type { KernelName } from './registry.js';
 
 /** What every kernel module needs: the device, the cached pipelines, the engine's resources and the grid. */
 export interface KernelContext {
@@ -65,7 +67,7 @@ export class BindGroupCache {
   }
 }
 
-/** A uniform buffer the kernel rewrites (GPUBufferUsage is read at call time: it exists only where WebGPU does). */
-export function uniformBuffer(ctx: KernelContext, label: string, size: number): GPUBuffer {
-  return ctx.res.buffer(label, size, GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
+/** A uniform buffer for `kernel`'s params, which the kernel rewrites (GPUBufferUsage is read at call time: it exists only where WebGPU does). */
+export function uniformBuffer(ctx: KernelContext, kernel: KernelName, label: string): GPUBuffer {
+  return ctx.res.buffer(label, paramsSize(kernel), GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
 }

@@ -1,6 +1,6 @@
 import { EngineConfigError } from '../../errors.js';
 import type { Term } from '../../solvers/solver.js';
-import { encodeParams, entries, KERNELS, MAX_COMBINE_TERMS } from '../layout.js';
+import { encodeParams, entries, MAX_COMBINE_TERMS } from '../layout.js';
 import { BindGroupCache, dispatchCells, type KBuffer, type KernelContext, uniformBuffer } from './context.js';
 
 /**
@@ -32,8 +32,8 @@ export class ErrorNormKernel {
     const [wx, wy] = ctx.workgroup;
     this.groupsX = Math.ceil(ctx.width / wx);
     this.count = this.groupsX * Math.ceil(ctx.height / wy);
-    this.params = uniformBuffer(ctx, 'nca error norm params', KERNELS.errnorm.params.size);
-    this.sumParams = uniformBuffer(ctx, 'nca error sum params', KERNELS.sum.params.size);
+    this.params = uniformBuffer(ctx, 'errnorm', 'nca error norm params');
+    this.sumParams = uniformBuffer(ctx, 'sum', 'nca error sum params');
     this.partial = ctx.res.buffer('nca error partial sums', this.count * 4, GPUBufferUsage.STORAGE);
     this.total = ctx.res.buffer('nca error total', 4, GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC);
     this.totalRead = ctx.res.buffer('nca error total readback', 4, GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST);

@@ -26,7 +26,7 @@ export class FieldKernel {
     model: NcaModel,
   ) {
     const S = GPUBufferUsage.STORAGE;
-    this.params = uniformBuffer(ctx, 'nca field params', 16);
+    this.params = uniformBuffer(ctx, 'field', 'nca field params');
     this.w1 = ctx.res.data('nca w1', packW1(model), S);
     this.b1 = ctx.res.data('nca b1', model.b1, S);
     this.w2t = ctx.res.data('nca w2t', packW2t(model), S);

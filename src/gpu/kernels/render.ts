@@ -12,7 +12,7 @@ export class RenderKernel {
     private readonly ctx: KernelContext,
     private readonly channels: number,
   ) {
-    this.params = uniformBuffer(ctx, 'nca render params', 32);
+    this.params = uniformBuffer(ctx, 'render', 'nca render params');
   }
 
   /** Draws `state` into a texture with RENDER_ATTACHMENT usage (its own submission). */

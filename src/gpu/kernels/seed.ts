@@ -10,7 +10,7 @@ export class SeedKernel {
     private readonly ctx: KernelContext,
     private readonly noiseLevel: number,
   ) {
-    this.params = uniformBuffer(ctx, 'nca seed params', 16);
+    this.params = uniformBuffer(ctx, 'seed', 'nca seed params');
   }
 
   /** Writes the seeded state into `state` (its own submission). */
