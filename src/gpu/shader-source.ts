@@ -1,11 +1,11 @@
 import { LAPLACIAN_SPLITS, type LaplacianSplit } from '../model/model.js';
 import { KERNEL_LAYOUTS } from './kernels/layouts.generated.js';
-import { KERNELS, type KernelName } from './kernels/registry.js';
+import { INCLUDES, KERNELS, type KernelName } from './kernels/registry.js';
 
 // Model facts reach every kernel the way the tunables do: as `override` constants set at
 // pipeline creation. check, combine, seed and render are valid WGSL as written; only the
 // field kernel is a template (shaders/field.wgsl.tmpl), whose channel-quad blocks are
-// unrolled here.
+// unrolled here and whose generated filter weights are included here.
 
 /** The compile-time facts of a model that shape its kernels (and key the pipeline cache). */
 export interface ShaderFacts {
@@ -31,9 +31,18 @@ export function expandUnroll(source: string, count: number): string {
   );
 }
 
-/** The WGSL of a kernel as the pipeline compiles it: a template unrolled, a plain .wgsl file as it is (it has no blocks). */
+/** Replaces each `//@include <file>` line by that file (one of INCLUDES). */
+export function expandIncludes(source: string): string {
+  return source.replace(/^[ \t]*\/\/@include[ \t]+(\S+)[ \t]*\n/gm, (_m, file: string) => {
+    const text = INCLUDES[file];
+    if (text === undefined) throw new Error(`//@include ${file}: not one of ${Object.keys(INCLUDES).join(', ')}`);
+    return text;
+  });
+}
+
+/** The WGSL of a kernel as the pipeline compiles it: a template expanded, a plain .wgsl file as it is (it has no directives). */
 export function shaderSource(kernel: KernelName, facts: ShaderFacts): string {
-  return expandUnroll(KERNELS[kernel].source, channelQuads(facts.channels));
+  return expandUnroll(expandIncludes(KERNELS[kernel].source), channelQuads(facts.channels));
 }
 
 /**

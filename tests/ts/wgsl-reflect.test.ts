@@ -4,7 +4,7 @@ import { describe, expect, it } from 'vitest';
 import { WgslReflect } from 'wgsl_reflect/wgsl_reflect.module.js';
 import { KERNEL_LAYOUTS } from '../../src/gpu/kernels/layouts.generated.js';
 import { KERNEL_NAMES, KERNELS } from '../../src/gpu/kernels/registry.js';
-import { expandUnroll, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
+import { expandIncludes, expandUnroll, shaderConstants, shaderSource } from '../../src/gpu/shader-source.js';
 import { LAPLACIAN_SPLITS } from '../../src/model/model.js';
 import { readJson } from './helpers/fixtures.js';
 import { GENERATED_PATH, reflectLayout, renderLayouts } from './helpers/kernel-layouts.js';
@@ -96,6 +96,31 @@ describe('model facts as override constants', () => {
     expect(shaderConstants('field', facts, WORKGROUP)).toMatchObject({ C4: 2, HIDDEN: 7 });
     for (const k of ['combine', 'check'] as const) expect(shaderConstants(k, facts, WORKGROUP)).toEqual({ WG_X: 8, WG_Y: 4, C4: 2 });
     expect(shaderConstants('render', facts, WORKGROUP)).toEqual({ C4: 2 });
+  });
+});
+
+describe('filter weights', () => {
+  const contract = readJson('constants.json') as { stencils: Record<'sobel_x' | 'sobel_y', number[][]> };
+
+  it("the field kernel's Sobel pair is the contract's, from the generated include", () => {
+    const source = shaderSource('field', MODELS[0]);
+    const value = (name: string): number => Number(new RegExp(`^const ${name}: f32 = ([-0-9.e]+);$`, 'm').exec(source)?.[1]);
+    const [e, m] = [value('SOBEL_EDGE'), value('SOBEL_MID')];
+    expect(contract.stencils.sobel_x).toEqual([
+      [-e, 0, e],
+      [-m, 0, m],
+      [-e, 0, e],
+    ]);
+    expect(contract.stencils.sobel_y).toEqual([
+      [-e, -m, -e],
+      [0, 0, 0],
+      [e, m, e],
+    ]);
+    expect(source).not.toMatch(/^[ \t]*\/\/@include/m);
+  });
+
+  it('an include of an unknown file fails', () => {
+    expect(() => expandIncludes('//@include nowhere.wgsl\n')).toThrow(/nowhere\.wgsl/);
   });
 });
 

@@ -2,6 +2,7 @@ import checkWgsl from '../../../shaders/check.wgsl?raw';
 import combineWgsl from '../../../shaders/combine.wgsl?raw';
 import errorNormWgsl from '../../../shaders/error-norm.wgsl?raw';
 import fieldTemplate from '../../../shaders/field.wgsl.tmpl?raw';
+import filtersWgsl from '../../../shaders/filters.generated.wgsl?raw';
 import renderWgsl from '../../../shaders/render.wgsl?raw';
 import seedWgsl from '../../../shaders/seed.wgsl?raw';
 import sumWgsl from '../../../shaders/sum.wgsl?raw';
@@ -38,3 +39,8 @@ export type ComputeKernelName = { [K in KernelName]: (typeof KERNELS)[K]['entry'
 export type RenderKernelName = Exclude<KernelName, ComputeKernelName>;
 
 export const KERNEL_NAMES = Object.keys(KERNELS) as readonly KernelName[];
+
+/** The WGSL a template may `//@include`: generated numbers the shader does not restate. */
+export const INCLUDES: Readonly<Record<string, string>> = {
+  'filters.generated.wgsl': filtersWgsl,
+};

@@ -1,6 +1,7 @@
 """The TypeScript runtime's copies of the numbers training defines, generated from their one
-source here: the solvers' coefficients (solvers.py) and the model's limits, filters, Laplacian
-splits and divergence bound (model.py, evaluate.py). `python -m nca_lab codegen` writes them;
+source here: the solvers' coefficients (solvers.py), the model's limits, filters, Laplacian
+splits and divergence bound (model.py, evaluate.py), and the Sobel weights of the WebGPU field
+kernel (model.py, as a WGSL include). `python -m nca_lab codegen` writes them;
 `--check` (and tools/train_py/tests/test_codegen.py) fails when a generated file is not what
 the Python definitions give, so a change on this side cannot leave the browser's behind.
 
@@ -99,10 +100,33 @@ def model_constants_ts() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _wgsl_f32(x: float) -> str:
+    return repr(float(x))
+
+
+def field_filters_wgsl() -> str:
+    """The Sobel weights as WGSL constants, included by shaders/field.wgsl.tmpl. The kernel reads
+    sobel_x as [[-E, 0, E], [-M, 0, M], [-E, 0, E]] and sobel_y as its transpose (two numbers, so
+    its sums stay as short as written by hand); a stencil of another form fails here, not in the
+    shader. The Laplacian split is a model's choice, so its weights reach the kernel as override
+    constants (src/gpu/shader-source.ts, from constants.generated.ts) instead."""
+    _, sobel_x, sobel_y = (m.tolist() for m in raw_stencils()[:3])
+    edge, mid = sobel_x[0][2], sobel_x[1][2]
+    if sobel_x != [[-edge, 0, edge], [-mid, 0, mid], [-edge, 0, edge]] or sobel_y != [list(r) for r in zip(*sobel_x)]:
+        raise ValueError(f"the field kernel takes sobel_x as [[-e, 0, e], [-m, 0, m], [-e, 0, e]] and sobel_y as its transpose, got {sobel_x}, {sobel_y}")
+    lines = [HEADER.format(source="tools/train_py/nca_lab/model.py"),
+             "// Included by shaders/field.wgsl.tmpl (//@include, expanded by src/gpu/shader-source.ts).", "",
+             "// sobel_x = [[-SOBEL_EDGE, 0, SOBEL_EDGE], [-SOBEL_MID, 0, SOBEL_MID], [-SOBEL_EDGE, 0, SOBEL_EDGE]], sobel_y its transpose.",
+             f"const SOBEL_EDGE: f32 = {_wgsl_f32(edge)};",
+             f"const SOBEL_MID: f32 = {_wgsl_f32(mid)};"]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
 # Each generated file, relative to the repository root, and what writes it.
 GENERATED = {
     "src/solvers/coefficients.generated.ts": solver_coefficients_ts,
     "src/model/constants.generated.ts": model_constants_ts,
+    "shaders/filters.generated.wgsl": field_filters_wgsl,
 }
 
 

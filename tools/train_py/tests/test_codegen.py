@@ -4,7 +4,10 @@ exactly what the Python definitions give now, and the command says which are not
 import subprocess
 import sys
 
-from nca_lab.codegen import GENERATED, solver_coefficients_ts, stale
+import re
+
+from nca_lab.codegen import GENERATED, field_filters_wgsl, solver_coefficients_ts, stale
+from nca_lab.model import raw_stencils
 from nca_lab.solvers import EMBEDDED_PAIRS, TABLEAUX
 
 from conftest import REPO
@@ -12,7 +15,14 @@ from conftest import REPO
 
 def test_every_generated_file_is_current():
     assert stale(REPO) == [], "run python -m nca_lab codegen"
-    assert set(GENERATED) == {"src/solvers/coefficients.generated.ts", "src/model/constants.generated.ts"}
+    assert set(GENERATED) == {"src/solvers/coefficients.generated.ts", "src/model/constants.generated.ts", "shaders/filters.generated.wgsl"}
+
+
+def test_the_field_kernel_gets_the_models_sobel_weights():
+    consts = {name: float(v) for name, v in re.findall(r"^const (\w+): f32 = ([-0-9.e]+);$", field_filters_wgsl(), re.M)}
+    e, m = consts["SOBEL_EDGE"], consts["SOBEL_MID"]
+    assert raw_stencils()[1].tolist() == [[-e, 0, e], [-m, 0, m], [-e, 0, e]]
+    assert "shaders/field.wgsl.tmpl" in field_filters_wgsl() and (REPO / "shaders/field.wgsl.tmpl").read_text().count("//@include filters.generated.wgsl") == 1
 
 
 def test_the_coefficients_are_written_as_the_doubles_python_computes():
