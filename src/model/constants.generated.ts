@@ -30,6 +30,10 @@ export const MODEL_LIMITS = {
 /** The perception filters, in the order of each channel's four features. */
 export const FILTERS = ['identity', 'sobel_x', 'sobel_y', 'laplacian'] as const;
 
+/** The identity and sobel_x stencils, 3x3 row-major (sobel_y is sobel_x's transpose). */
+export const IDENTITY_STENCIL = [0, 0, 0, 0, 1, 0, 0, 0, 0] as const;
+export const SOBEL_X_STENCIL = [-1, 0, 1, -2, 0, 2, -1, 0, 1] as const;
+
 /** lap_x of each Laplacian split, 3x3 row-major (lap_y is its transpose). */
 export const LAPLACIAN_SPLIT_LAP_X = {
   'separable': [0.5, -1, 0.5, 3, -6, 3, 0.5, -1, 0.5],

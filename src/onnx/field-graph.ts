@@ -1,3 +1,4 @@
+import { IDENTITY_STENCIL, SOBEL_X_STENCIL } from '../model/constants.generated.js';
 import { LAPLACIAN_SPLITS, type NcaModel } from '../model/model.js';
 import { FLOAT, INT64 } from './onnx-graph.js';
 
@@ -42,8 +43,6 @@ export interface ExpectedGraph {
 }
 
 const INT64_MAX = 0x7fffffffffffffffn;
-const IDENTITY = [0, 0, 0, 0, 1, 0, 0, 0, 0];
-const SOBEL_X = [-1, 0, 1, -2, 0, 2, -1, 0, 1];
 const transpose3 = (m: readonly number[]): number[] => [0, 3, 6, 1, 4, 7, 2, 5, 8].map((i) => m[i] ?? Number.NaN);
 
 function floats(name: string, dims: readonly number[], values: ArrayLike<number>, source: string): ExpectedTensor {
@@ -75,7 +74,7 @@ function rawW1(model: NcaModel): Float32Array {
 /** The five raw stencils of each channel (identity, sobel_x, sobel_y, lap_x, lap_y of the model's split). */
 function stencils(model: NcaModel): number[] {
   const lapX = LAPLACIAN_SPLITS[model.laplacianSplit];
-  const five = [...IDENTITY, ...SOBEL_X, ...transpose3(SOBEL_X), ...lapX, ...transpose3(lapX)];
+  const five = [...IDENTITY_STENCIL, ...SOBEL_X_STENCIL, ...transpose3(SOBEL_X_STENCIL), ...lapX, ...transpose3(lapX)];
   return Array.from({ length: model.channels }, () => five).flat();
 }
 

@@ -1,6 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { DEFAULT_DIVERGENCE_BOUND } from '../../src/engine/engine.js';
 import { ModelRangeError } from '../../src/errors.js';
+import { IDENTITY_STENCIL, SOBEL_X_STENCIL } from '../../src/model/constants.generated.js';
 import { DEFAULT_LAPLACIAN_SPLIT, FILTERS, LAPLACIAN_SPLITS, MODEL_LIMITS, parseModel } from '../../src/model/model.js';
 import { SOLVER_NAMES, TABLEAUX } from '../../src/solvers/tableaux.js';
 import { readJson } from './helpers/fixtures.js';
@@ -57,6 +58,11 @@ describe('constants contract (tests/fixtures/constants.json)', () => {
   it('Sobel stencils of the plain-loop reference', () => {
     expect(SOBEL_X).toEqual(flat(C.stencils.sobel_x));
     expect(SOBEL_Y).toEqual(flat(C.stencils.sobel_y));
+  });
+
+  it('identity and Sobel stencils of the generated constants (the ONNX graph check)', () => {
+    expect([...IDENTITY_STENCIL]).toEqual(flat(C.stencils.identity));
+    expect([...SOBEL_X_STENCIL]).toEqual(flat(C.stencils.sobel_x));
   });
 
   it('both Laplacian splits (lap_y = lap_x transposed) and the default split', () => {

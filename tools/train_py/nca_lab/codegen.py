@@ -81,6 +81,7 @@ def _limits() -> list[tuple[str, float, str]]:
 
 def model_constants_ts() -> str:
     splits = {split: raw_stencils(split)[3].flatten().tolist() for split in LAPLACIAN_SPLITS}
+    identity, sobel_x = (m.flatten().tolist() for m in raw_stencils()[:2])
     lines = [HEADER.format(source="tools/train_py/nca_lab/model.py, model_format.py and evaluate.py"), "",
              "/** What the loader accepts: every exporter writes only models inside these (docs/model-format.md). */",
              "export const MODEL_LIMITS = {"]  # fmt: skip
@@ -89,6 +90,9 @@ def model_constants_ts() -> str:
     lines += ["} as const;", "",
               "/** The perception filters, in the order of each channel's four features. */",
               "export const FILTERS = [" + ", ".join(f"'{n}'" for n in FILTER_NAMES) + "] as const;", "",
+              "/** The identity and sobel_x stencils, 3x3 row-major (sobel_y is sobel_x's transpose). */",
+              f"export const IDENTITY_STENCIL = {_row(identity)} as const;",
+              f"export const SOBEL_X_STENCIL = {_row(sobel_x)} as const;", "",
               "/** lap_x of each Laplacian split, 3x3 row-major (lap_y is its transpose). */",
               "export const LAPLACIAN_SPLIT_LAP_X = {"]  # fmt: skip
     lines += [f"  '{split}': {_row(v)}," for split, v in splits.items()]
