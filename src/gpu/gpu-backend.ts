@@ -10,7 +10,7 @@ import { TABLEAUX } from '../solvers/tableaux.js';
 import type { DeviceLease } from './device.js';
 import { CheckKernel } from './kernels/check.js';
 import { CombineKernel } from './kernels/combine.js';
-import type { KBuffer, KernelContext } from './kernels/context.js';
+import type { KernelContext } from './kernels/context.js';
 import { ErrorNormKernel } from './kernels/error-norm.js';
 import { FieldKernel } from './kernels/field.js';
 import { RenderKernel } from './kernels/render.js';
@@ -19,6 +19,7 @@ import { packState, unpackState } from './pack.js';
 import { DEFAULT_TUNABLES, getPipelines, type Tunables } from './pipelines.js';
 import { GpuResources } from './resources.js';
 import { channelQuads } from './shader-source.js';
+import { StageBuffer } from './stage-buffer.js';
 
 /**
  * How long a failed read-back waits for device.lost before it is reported as it is.
@@ -30,11 +31,6 @@ const LOSS_GRACE_MS = 3000;
 
 /** The most stages of any solver: sizes only the combine kernel's uniform slots (256 bytes each), not k. */
 const MAX_STAGES = Math.max(...[...Object.values(TABLEAUX), ...Object.values(PAIRS).map((p) => p.tableau)].map((t) => t.b.length));
-
-/** Bytes as megabytes, for messages. */
-function mb(bytes: number): string {
-  return `${(bytes / 1e6).toFixed(1)} MB`;
-}
 
 export interface GpuGrid {
   readonly width: number;
@@ -68,14 +64,8 @@ export class GpuBackend implements EngineBackend {
   private readonly checker: CheckKernel;
   private readonly renderer: RenderKernel;
   private readonly errorNorm: ErrorNormKernel;
-  /** Bytes between two stages' k in the k buffer (one state, aligned for a binding offset). */
-  private readonly kStride: number;
-  /** The largest storage buffer binding (and buffer) this device allows. */
-  private readonly maxBinding: number;
   /** The stages' k, one slot per stage of the largest plan installed so far (setPlan grows it). */
-  private k: KBuffer | undefined;
-  /** Stage slots in `k` (0 before the first plan). */
-  private kStages = 0;
+  private readonly k: StageBuffer;
   /**
    * An FSAL pair's last k, copied out by each attempt (a copy within one buffer is not
    * allowed); it goes to k[0] when EngineCore says f(state) is in the last stage.
@@ -110,20 +100,11 @@ export class GpuBackend implements EngineBackend {
     this.width = grid.width;
     this.height = grid.height;
     this.bytesPerState = this.width * this.height * channelQuads(model.channels) * 16;
-    const align = device.limits.minStorageBufferOffsetAlignment;
-    const kStride = Math.ceil(this.bytesPerState / align) * align;
-    this.kStride = kStride;
-    this.maxBinding = Math.min(device.limits.maxStorageBufferBindingSize, device.limits.maxBufferSize);
+    this.res = new GpuResources(device);
     // One state must fit whatever the solver (the k buffer for the solver's stages is checked by checkPlan).
-    if (kStride > this.maxBinding) {
-      throw new EngineConfigError(
-        'width',
-        `a ${this.width} x ${this.height} grid exceeds this device's storage buffer limit (${mb(kStride)} per state, ${mb(this.maxBinding)} allowed)`,
-      );
-    }
+    this.k = new StageBuffer(this.res, device, this.bytesPerState, grid);
     const tunables = grid.tunables ?? DEFAULT_TUNABLES;
     const pipelines = getPipelines(device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, tunables);
-    this.res = new GpuResources(device);
     const ctx: KernelContext = { device, pipelines, res: this.res, width: this.width, height: this.height, workgroup: tunables.workgroup };
     const S = GPUBufferUsage.STORAGE;
     const stateUsage = S | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
@@ -131,11 +112,11 @@ export class GpuBackend implements EngineBackend {
     this.stage = this.res.buffer('nca stage input', this.bytesPerState, S);
     this.fsalK = this.res.buffer('nca fsal k', this.bytesPerState, GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST);
     this.field = new FieldKernel(ctx, model);
-    this.combine = new CombineKernel(ctx, kStride, 2 * MAX_STAGES);
+    this.combine = new CombineKernel(ctx, this.k.stride, 2 * MAX_STAGES);
     this.seeder = new SeedKernel(ctx, model.noiseLevel);
     this.checker = new CheckKernel(ctx, grid.divergenceBound);
     this.renderer = new RenderKernel(ctx, model.channels);
-    this.errorNorm = new ErrorNormKernel(ctx, kStride, model.channels * this.width * this.height);
+    this.errorNorm = new ErrorNormKernel(ctx, this.k.stride, model.channels * this.width * this.height);
     device.addEventListener('uncapturederror', this.onError);
     void device.lost.then((info) => {
       if (this.destroyed && this.owner !== 'external') return;
@@ -150,17 +131,16 @@ export class GpuBackend implements EngineBackend {
    * before queueing the plan).
    */
   checkPlan(plan: StepPlan): void {
-    const bytes = this.kStride * plan.stages;
-    if (bytes > this.maxBinding) {
-      throw new EngineConfigError(
-        'width',
-        `a ${this.width} x ${this.height} grid is too large for ${plan.tableau.name} on this device: its ${plan.stages} stages need ${mb(bytes)} of stage derivatives in one storage buffer, the device allows ${mb(this.maxBinding)} (maxStorageBufferBindingSize, maxBufferSize)`,
-      );
-    }
+    this.k.check(plan);
   }
 
   setPlan(plan: StepPlan): void {
-    this.reserveStages(plan);
+    const k = this.k.reserve(plan);
+    if (k) {
+      this.field.setK(k);
+      this.combine.setK(k);
+      this.errorNorm.setK(k);
+    }
     this.combine.setPlan(plan);
     if (plan.adaptive) this.errorNorm.setTerms(plan.adaptive.error);
     this.plan = plan;
@@ -217,7 +197,7 @@ export class GpuBackend implements EngineBackend {
     void runAttempt(this.plan, this.encodeBackend(pass), first === 'none' ? 0 : 1);
     this.errorNorm.encode(pass, this.currentState(), this.nextState());
     pass.end();
-    if (adaptive.fsal) encoder.copyBufferToBuffer(this.kBuffer().buffer, (this.plan.stages - 1) * this.kStride, this.fsalK, 0, this.bytesPerState);
+    if (adaptive.fsal) encoder.copyBufferToBuffer(this.k.buffer, (this.plan.stages - 1) * this.k.stride, this.fsalK, 0, this.bytesPerState);
     this.errorNorm.copyOut(encoder);
     this.device.queue.submit([encoder.finish()]);
     try {
@@ -240,7 +220,7 @@ export class GpuBackend implements EngineBackend {
     }
     this.device.queue.submit([encoder.finish()]);
     const state = await this.readPacked(this.currentState(), 0);
-    const k1 = await this.readPacked(this.kBuffer().buffer, 0);
+    const k1 = await this.readPacked(this.k.buffer, 0);
     return { state, k1 };
   }
 
@@ -252,7 +232,7 @@ export class GpuBackend implements EngineBackend {
     this.field.encode(pass, this.stage, 1);
     pass.end();
     this.device.queue.submit([encoder.finish()]);
-    return this.readPacked(this.kBuffer().buffer, this.kStride);
+    return this.readPacked(this.k.buffer, this.k.stride);
   }
 
   seed(seed: number): void {
@@ -360,7 +340,7 @@ export class GpuBackend implements EngineBackend {
   /** A command encoder that first puts an accepted FSAL step's last k into k[0]. */
   private encoder(label: string, first: FirstStage): GPUCommandEncoder {
     const encoder = this.device.createCommandEncoder({ label });
-    if (first === 'last') encoder.copyBufferToBuffer(this.fsalK, 0, this.kBuffer().buffer, 0, this.bytesPerState);
+    if (first === 'last') encoder.copyBufferToBuffer(this.fsalK, 0, this.k.buffer, 0, this.bytesPerState);
     return encoder;
   }
 
@@ -368,36 +348,6 @@ export class GpuBackend implements EngineBackend {
   private setStepDt(h: number): void {
     this.combine.setDt(new Float32Array(this.width * this.height).fill(h));
     this.dtIsUser = false;
-  }
-
-  /**
-   * Makes the k buffer hold `plan`'s stages: a larger buffer replaces the old one (destroyed;
-   * the kernels' bind groups on it dropped). Its contents need not survive: a new plan forgets
-   * k[0]. It never shrinks: the larger buffer has already been allocated once on this device,
-   * and a solver picked once tends to be picked again (the demo's select, a comparison), so
-   * freeing the extra slots would trade a few idle state-sized slots for a reallocation and new
-   * bind groups at each switch back.
-   */
-  private reserveStages(plan: StepPlan): void {
-    this.checkPlan(plan);
-    if (plan.stages <= this.kStages) return;
-    // The old buffer goes first, so the two are never held at once (work already submitted
-    // on it still completes: WebGPU frees a destroyed buffer after that work).
-    if (this.k) this.res.release(this.k.buffer);
-    const usage = GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST;
-    const buffer = this.res.buffer(`nca stage derivatives k (${plan.stages} stages)`, this.kStride * plan.stages, usage);
-    const k: KBuffer = { buffer, stride: this.kStride, bytes: this.bytesPerState };
-    this.k = k;
-    this.kStages = plan.stages;
-    this.field.setK(k);
-    this.combine.setK(k);
-    this.errorNorm.setK(k);
-  }
-
-  /** The k buffer (a plan is installed before any work). */
-  private kBuffer(): KBuffer {
-    if (!this.k) throw new Error('GpuBackend: no plan installed');
-    return this.k;
   }
 
   /** The step plan's primitives, encoded into one compute pass. */
