@@ -100,6 +100,13 @@ export async function loadOrt(requested?: number): Promise<LoadedOrt> {
   return { ort: got.ort, threads: { count: got.threads.count, reason: `${got.threads.reason}; asked for ${plan.count}, but onnxruntime-web starts once per page` } };
 }
 
+let openSessions = 0;
+
+/** onnxruntime-web sessions created and not yet released on this page (a leak check counts them). */
+export function liveOrtSessions(): number {
+  return openSessions;
+}
+
 /** What onnxruntime-web's start-up error means for the page, in one line. */
 function startFailure(e: unknown): string {
   const text = e instanceof Error ? e.message : String(e);
@@ -138,6 +145,7 @@ export class OrtField {
       // loadModel has checked the graph, so what fails here is the platform: say which part.
       throw new EngineStartError('cpu', `the CPU engine could not start: ${startFailure(e)}`, { cause: e });
     }
+    openSessions++;
     return new OrtField(ort, session, [1, channels, height, width], got);
   }
 
@@ -178,7 +186,13 @@ export class OrtField {
     return out;
   }
 
+  private released = false;
+
+  /** Frees the session; idempotent. */
   async release(): Promise<void> {
+    if (this.released) return;
+    this.released = true;
+    openSessions--;
     await this.session.release();
   }
 }

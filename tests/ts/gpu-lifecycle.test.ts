@@ -6,7 +6,7 @@ import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { chooseBackend, sharedDeviceLeases } from '../../src/host/backend.js';
 import { createEngine } from '../../src/host/factory.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 const golden = loadGolden();
 const size = { width: 32, height: 32, seed: 1 };
@@ -121,22 +121,7 @@ describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
 
   it('create/destroy many engines leaves no live buffers (counted on the device)', async () => {
     const device = await newDevice('nca leak test device');
-    let live = 0;
-    let created = 0;
-    const createBuffer = device.createBuffer.bind(device);
-    device.createBuffer = (desc: GPUBufferDescriptor): GPUBuffer => {
-      const buffer = createBuffer(desc);
-      live++;
-      created++;
-      let destroyed = false;
-      const destroy = buffer.destroy.bind(buffer);
-      buffer.destroy = (): undefined => {
-        if (!destroyed) live--;
-        destroyed = true;
-        return destroy();
-      };
-      return buffer;
-    };
+    const counted = countBuffers(device);
     try {
       await withValidation(device, async () => {
         for (let i = 0; i < 25; i++) {
@@ -151,8 +136,8 @@ describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
           expect(e.liveBuffers).toBe(0);
         }
       });
-      expect(created).toBeGreaterThan(25 * 10);
-      expect(live).toBe(0);
+      expect(counted.created()).toBeGreaterThan(25 * 10);
+      expect(counted.live()).toBe(0);
     } finally {
       device.destroy();
     }

@@ -3,7 +3,7 @@ import { EngineConfigError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { channelQuads } from '../../src/gpu/shader-source.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 // The stage-derivative buffer k is sized by the installed solver's stages (grown when a solver
 // with more is installed, never shrunk), not by the most stages of any solver: a grid that fits
@@ -15,27 +15,6 @@ const gpuHandle = await getGpu();
 afterAll(async () => {
   await releaseGpu();
 });
-
-/** Counts the device's live buffers and records each k buffer's size as it is created. */
-function countBuffers(device: GPUDevice): { live: () => number; kSizes: number[] } {
-  let live = 0;
-  const kSizes: number[] = [];
-  const createBuffer = device.createBuffer.bind(device);
-  device.createBuffer = (desc: GPUBufferDescriptor): GPUBuffer => {
-    const buffer = createBuffer(desc);
-    live++;
-    if (desc.label?.startsWith('nca stage derivatives k')) kSizes.push(desc.size);
-    let destroyed = false;
-    const destroy = buffer.destroy.bind(buffer);
-    buffer.destroy = (): undefined => {
-      if (!destroyed) live--;
-      destroyed = true;
-      return destroy();
-    };
-    return buffer;
-  };
-  return { live: () => live, kSizes };
-}
 
 describeGpu('WebGPU engine: the k buffer follows the solver (Dawn)', gpuHandle, () => {
   it('a grid whose 4 k slots fit the device but 7 do not runs rk4; dopri5 is refused at creation and at setSolver', async () => {
