@@ -27,8 +27,10 @@ async function soak(name: string, cycle: (i: number) => Promise<void>, count: ()
   const marks: string[] = [];
   const counts: number[] = [];
   const mark = (at: string): void => {
+    // With node --expose-gc the figures are after a collection; without it they include garbage not yet collected.
+    (globalThis as { gc?: () => void }).gc?.();
     const m = process.memoryUsage();
-    marks.push(`${at}: rss ${mib(m.rss)} MiB, heap ${mib(m.heapUsed)} MiB`);
+    marks.push(`${at}: rss ${mib(m.rss)} MiB, heap ${mib(m.heapUsed)} MiB${'gc' in globalThis ? ' (after gc)' : ''}`);
     counts.push(count());
   };
   const t0 = performance.now();
