@@ -2,6 +2,7 @@ import {
   ALIGNMENTS,
   type Alignment,
   type BackendPreference,
+  DEFAULT_FETCH_TIMEOUT_MS,
   DEFAULT_TOLERANCE,
   ENGINE_SOLVERS,
   type EngineSolver,
@@ -33,15 +34,33 @@ export interface WidgetConfig {
   readonly rotation: number;
   /** The perception's alignment field; default 'cartesian' (the plain grid). */
   readonly alignment: Alignment;
+  /** The deadline of each model file in seconds; default 30 (DEFAULT_FETCH_TIMEOUT_MS). */
+  readonly fetchTimeout: number;
 }
 
-export const WIDGET_ATTRIBUTES = ['src', 'solver', 'dt', 'rtol', 'seed', 'size', 'backend', 'steps-per-frame', 'max-steps', 'paused', 'rotation', 'alignment'] as const;
+export const WIDGET_ATTRIBUTES = [
+  'src',
+  'solver',
+  'dt',
+  'rtol',
+  'seed',
+  'size',
+  'backend',
+  'steps-per-frame',
+  'max-steps',
+  'paused',
+  'rotation',
+  'alignment',
+  'fetch-timeout',
+] as const;
 
 export const SIZE_RANGE = [8, 512] as const;
 export const DT_RANGE = [0.001, 2] as const;
 /** rtol of the adaptive solvers: (0, 1] in the runtime; the widget takes [1e-8, 0.5]. */
 export const RTOL_RANGE = [1e-8, 0.5] as const;
 export const DEFAULT_RTOL = DEFAULT_TOLERANCE.rtol;
+/** fetch-timeout in seconds. */
+export const FETCH_TIMEOUT_RANGE = [1, 600] as const;
 
 type Get = (name: string) => string | null;
 
@@ -124,6 +143,7 @@ export function parseAttributes(get: Get): Parsed {
     if (isAlignment(alignmentRaw)) alignment = alignmentRaw;
     else errors.bad('alignment', `alignment="${alignmentRaw}" must be one of ${ALIGNMENTS.join(', ')}`);
   }
+  const fetchTimeout = int(get, 'fetch-timeout', DEFAULT_FETCH_TIMEOUT_MS / 1000, FETCH_TIMEOUT_RANGE[0], FETCH_TIMEOUT_RANGE[1], errors);
   if (errors.list.length > 0) return { ok: false, errors: errors.list };
-  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused, rotation, alignment } };
+  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused, rotation, alignment, fetchTimeout } };
 }

@@ -196,7 +196,7 @@ export class NoiseNcaElement extends HTMLElement {
   private async load(config: WidgetConfig): Promise<void> {
     let player: Player | undefined;
     try {
-      const loaded = await loadModel(config.src);
+      const loaded = await loadModel(config.src, { timeoutMs: config.fetchTimeout * 1000 });
       if (this.config !== config) return;
       player = this.createPlayer(loaded, config);
       this.player = player;

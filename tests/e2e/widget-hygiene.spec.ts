@@ -1,8 +1,9 @@
 import { expect, type Page, test } from '@playwright/test';
-import { captureErrors, MODEL_URL, STATIC, WIDGET_PAGE } from './helpers.js';
+import { addWidgets, captureErrors, MODEL_URL, STATIC, WIDGET_PAGE } from './helpers.js';
 
 // The <noise-nca> element as a host page meets it: under a strict Content-Security-Policy,
-// written in static HTML with bad attributes, and given a model it must not guess about.
+// written in static HTML with bad attributes, given a model it must not guess about, and a
+// model server that never answers.
 
 /** Serves `path` of the static server with this Content-Security-Policy header. */
 async function withCsp(page: Page, path: string, policy: string): Promise<string> {
@@ -114,6 +115,23 @@ test("CSP with 'wasm-unsafe-eval', backend auto on a software adapter: the CPU e
   await page.goto(await withCsp(page, '/tests/e2e/pages/widget-csp-auto.html', "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'"));
   await expect(page.locator('#auto')).toHaveAttribute('state', 'running', { timeout: 60_000 });
   await expect(page.locator('#auto')).toHaveAttribute('data-backend', 'cpu');
+});
+
+test('a model server that stalls after the request: the widget gives up at its fetch-timeout with a typed error naming the URL', async ({ page }) => {
+  // The request is taken and never answered (what a stalled server or proxy does).
+  await page.route('**/stalled/model.json', () => undefined);
+  await page.addInitScript(() => {
+    document.addEventListener(
+      'nca-error',
+      (e) => document.documentElement.setAttribute('data-nca-error', (e as CustomEvent<{ error?: { name?: string } }>).detail.error?.name ?? 'untyped'),
+      true,
+    );
+  });
+  await addWidgets(page, [{ src: '/stalled/model.json', size: '16', 'fetch-timeout': '1' }]);
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'loading');
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'error', { timeout: 10_000 });
+  await expect(page.locator('#w0').locator('.msg')).toContainText('/stalled/model.json: not received within 1 s (the request was aborted)');
+  await expect(page.locator('html')).toHaveAttribute('data-nca-error', 'FetchTimeoutError');
 });
 
 interface NcaErrorSeen {

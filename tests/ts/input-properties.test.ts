@@ -1,7 +1,7 @@
 import fc from 'fast-check';
 import { describe, expect, it } from 'vitest';
 import { DEFAULT_STATE, DT_MAX, DT_MIN, GRID_SIZES, parseStateReport, ROTATION_RANGE, SPACING_RANGE, serializeState, ZOOMS } from '../../apps/demo/url-state.js';
-import { DT_RANGE, parseAttributes, RTOL_RANGE, SIZE_RANGE, WIDGET_ATTRIBUTES } from '../../apps/widget/attributes.js';
+import { DT_RANGE, FETCH_TIMEOUT_RANGE, parseAttributes, RTOL_RANGE, SIZE_RANGE, WIDGET_ATTRIBUTES } from '../../apps/widget/attributes.js';
 import { ALIGNMENTS, BACKEND_PREFERENCES, ENGINE_SOLVERS, MAX_ROTATION_DEGREES } from '../../src/index.js';
 
 // Property-based tests of the two input grammars a stranger controls: the demo's query string
@@ -114,6 +114,7 @@ describe("the widget's attributes", () => {
           expect(BACKEND_PREFERENCES).toContain(c.backend);
           expect(Math.abs(c.rotation)).toBeLessThanOrEqual(MAX_ROTATION_DEGREES);
           expect(ALIGNMENTS).toContain(c.alignment);
+          expect(Number.isInteger(c.fetchTimeout) && inRange(c.fetchTimeout, FETCH_TIMEOUT_RANGE)).toBe(true);
           return;
         }
         expect(parsed.errors.length).toBeGreaterThan(0);
