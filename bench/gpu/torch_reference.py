@@ -22,8 +22,8 @@ import torch
 
 from nca_lab.device import configure_tf32
 from nca_lab.model_format import decode_f32, load_model_file
-from nca_lab.solvers import get_tableau
 from nca_lab.stack import ModelStack
+from nca_lab.tableaux import get_tableau
 
 # The H100 SXM5's non-tensor fp32 peak, as in bench/gpu/roofline.ts: 132 SMs x 128 fp32 lanes
 # x 2 FLOP x 1.98 GHz = 66.9 TFLOP/s (NVIDIA's H100 datasheet: 67 TFLOPS FP32, SXM).

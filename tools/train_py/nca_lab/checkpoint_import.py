@@ -21,7 +21,7 @@ from .model import FEATURES_PER_CHANNEL, NCAConfig, NoiseNCA, check_finite_weigh
 from .model_format import ModelFormatError, load_model_file
 from .pickled_module import NOTEBOOK_CLASS, read_pickled_module
 from .safe_load import CheckpointError, UnsafeCheckpointError, load_checkpoint, map_device
-from .solvers import TABLEAUX
+from .tableaux import TABLEAUX
 
 REQUIRED_KEYS = ("w1.weight", "w1.bias", "w2.weight")
 

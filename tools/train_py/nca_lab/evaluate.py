@@ -37,7 +37,8 @@ from .images import load_target, save_rgb
 from .loss import TextureLoss
 from .model import NoiseNCA, check_finite_weights, check_noise_level, to_display_rgb, to_rgb
 from .device import resolve_device
-from .solvers import AdaptiveIntegrator, Controller, StepSizeTooSmall, check_test_solver, get_pair, get_tableau, is_adaptive
+from .solvers import AdaptiveIntegrator, Controller, StepSizeTooSmall
+from .tableaux import check_test_solver, get_pair, get_tableau, is_adaptive
 from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
 from .vgg import VGGFeatures

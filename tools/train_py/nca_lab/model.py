@@ -17,7 +17,8 @@ from torch import nn
 
 from .fast_field import fast_field
 from .noise import seeded_states
-from .solvers import Tableau, rk_step
+from .solvers import rk_step
+from .tableaux import Tableau
 
 FILTER_NAMES = ("identity", "sobel_x", "sobel_y", "laplacian")
 FEATURES_PER_CHANNEL = len(FILTER_NAMES)

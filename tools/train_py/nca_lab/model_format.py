@@ -24,7 +24,7 @@ import torch
 
 from .images import png_bytes
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, check_finite_weights
-from .solvers import TABLEAUX
+from .tableaux import TABLEAUX
 
 FORMAT_NAME = "noise-nca"
 FORMAT_VERSION = 1

@@ -51,8 +51,8 @@ from .evaluate import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, E
 from .images import load_target
 from .loss import TextureLoss
 from .model import NoiseNCA, to_rgb
-from .solvers import get_tableau
 from .stack import FIELD_IMPLS, ModelStack
+from .tableaux import get_tableau
 from .threads import configure_threads
 from .vgg import VGGFeatures
 

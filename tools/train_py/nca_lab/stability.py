@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .solvers import Tableau, get_tableau
+from .tableaux import Tableau, get_tableau
 
 DT_SCAN_STEP = 1e-3  # resolution of dt_stable
 DT_SCAN_MAX = 10.0  # the scan's end: a dt_stable at this bound means "no limit found below it"

@@ -23,7 +23,8 @@ import torch.nn.functional as F
 
 from .fast_field import fast_field
 from .model import NoiseNCA
-from .solvers import Tableau, rk_step
+from .solvers import rk_step
+from .tableaux import Tableau
 
 FIELD_IMPLS = ("auto", "fast", "autograd")
 

@@ -46,8 +46,8 @@ from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
 from .evaluate import model_label, read_results, weights_digest
 from .model import NoiseNCA
-from .solvers import get_tableau
 from .stability import amplification, format_eigenvalues, real_axis_limit, row_eigenvalues, stable_dt
+from .tableaux import get_tableau
 from .stiffness_points import write_points
 
 

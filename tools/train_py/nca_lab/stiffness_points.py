@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .solvers import get_tableau
 from .stability import amplification, row_eigenvalues
+from .tableaux import get_tableau
 
 COLUMNS = ["model", "train_solver", "test_solver", "dt", "largest_R", "runs", "diverged_runs", "loss"]
 

@@ -39,7 +39,7 @@ from .images import load_target
 from .loss import LOSS_KINDS, TextureLoss, overflow_loss
 from .model import NCAConfig, NoiseNCA, to_rgb
 from .safe_load import load_checkpoint
-from .solvers import get_tableau
+from .tableaux import get_tableau
 from .stack import FIELD_IMPLS, ModelStack
 from .threads import configure_threads
 from .vgg import VGGFeatures, build_vgg16_features

@@ -19,8 +19,9 @@ from pathlib import Path
 import torch
 
 from .model import NoiseNCA
-from .solvers import AdaptiveIntegrator, Controller, get_pair, get_tableau, is_adaptive
+from .solvers import AdaptiveIntegrator, Controller
 from .stack import ModelStack
+from .tableaux import check_test_solver, get_pair, get_tableau, is_adaptive
 
 SEPARATED = 0.1
 
@@ -128,8 +129,6 @@ def read_trajectories(path: Path) -> list[dict]:
 
 def parse_setting(text: str) -> Setting:
     """'rk4:0.05' (a fixed-step solver and its dt) or 'dopri5:1e-4:1e-7' (an adaptive one, rtol, atol)."""
-    from .solvers import check_test_solver
-
     parts = text.split(":")
     try:
         check_test_solver(parts[0])

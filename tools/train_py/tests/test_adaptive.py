@@ -23,9 +23,8 @@ from nca_lab.evaluate import EvalConfig, evaluate, read_results, run_point, samp
 from nca_lab.loss import TextureLoss
 from nca_lab.model import NoiseNCA
 from nca_lab.model_format import export_model_folder
-from nca_lab.solvers import (
-    EMBEDDED_PAIRS, TABLEAUX, AdaptiveIntegrator, Controller, StepSizeTooSmall, embedded_step, error_norm, get_tableau, rk_step, solve_adaptive,
-)  # fmt: skip
+from nca_lab.solvers import AdaptiveIntegrator, Controller, StepSizeTooSmall, embedded_step, error_norm, rk_step, solve_adaptive
+from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX, get_tableau
 from nca_lab.study import write_tables
 from nca_lab.study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, loss_table, per_texture_table
 

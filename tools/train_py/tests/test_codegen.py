@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 from nca_lab.codegen import GENERATED, solver_coefficients_ts, stale
-from nca_lab.solvers import EMBEDDED_PAIRS, TABLEAUX
+from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX
 
 from conftest import REPO
 

@@ -7,7 +7,7 @@ import torch
 from nca_lab.evaluate import EvalConfig, evaluate, read_results, run_point
 from nca_lab.loss import TextureLoss
 from nca_lab.model_format import export_model_folder
-from nca_lab.solvers import TABLEAUX
+from nca_lab.tableaux import TABLEAUX
 from conftest import active_model
 
 

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from nca_lab.alignment import perception_angles
 from nca_lab.fixtures import GOLDEN_HEIGHT, GOLDEN_SEED, GOLDEN_STEPS, GOLDEN_WIDTH, ROTATED, _spacing_map, golden_angle, golden_model
 from nca_lab.model import LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, circular_pad, raw_stencils
-from nca_lab.solvers import TABLEAUX
+from nca_lab.tableaux import TABLEAUX
 
 from conftest import REPO, active_model
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from nca_lab.solvers import TABLEAUX, get_tableau, rk_step
+from nca_lab.solvers import rk_step
+from nca_lab.tableaux import TABLEAUX, get_tableau
 from conftest import active_model
 
 

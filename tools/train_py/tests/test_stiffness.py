@@ -9,7 +9,7 @@ import torch
 
 from nca_lab.cli import stiffness as stiffness_cli
 from nca_lab.model_format import export_model_folder
-from nca_lab.solvers import get_tableau
+from nca_lab.tableaux import get_tableau
 from nca_lab.stability import stability_polynomial, stable_dt
 from nca_lab.stiffness import StiffnessConfig, jacobian_eigenvalues, jacobian_operator, plot_spectra, run_stiffness
 from conftest import active_model

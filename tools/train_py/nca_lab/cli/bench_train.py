@@ -21,8 +21,8 @@ from ..device import DEVICES, configure_tf32, resolve_device
 from ..images import load_target
 from ..loss import TextureLoss
 from ..model import NoiseNCA
-from ..solvers import get_tableau
 from ..stack import ModelStack
+from ..tableaux import get_tableau
 from ..threads import configure_threads
 from ..train import training_step
 from ..vgg import VGGFeatures
