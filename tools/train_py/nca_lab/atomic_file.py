@@ -1,21 +1,37 @@
-"""Files replaced whole or not at all (results caches, the manifest, migrated model files)."""
+"""Files replaced whole or not at all (training checkpoints and pools, results caches, the
+manifest, migrated model files)."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import BinaryIO, Callable
+
+from .run_events import events
 
 
-def write_atomic(path: Path, data: str | bytes) -> None:
+def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], event: str | None = None) -> None:
     """A reader (or a rerun after a kill) sees the old file or the new one, never half of one:
-    a temporary file beside it, flushed to disk, then renamed over it; text is written as UTF-8."""
+    a temporary file beside it, flushed to disk, then renamed over it. `data` is text (written as
+    UTF-8), bytes, or a writer called with the open file (say, lambda f: torch.save(obj, f)).
+
+    With `event`, the save reports its instants to run_events (event, then -written, -renamed):
+    the training checkpoint's points where a kill must be survivable."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, "wb") as f:
-            f.write(data.encode("utf-8") if isinstance(data, str) else data)
+            out = events().writing(f, event) if event else f
+            if callable(data):
+                data(out)
+            else:
+                out.write(data.encode("utf-8") if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())
+        if event:
+            events().reached(f"{event}-written")
         os.replace(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)  # an interrupted save keeps the previous file and leaves nothing
         raise
+    if event:
+        events().reached(f"{event}-renamed")

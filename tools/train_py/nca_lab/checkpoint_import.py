@@ -17,11 +17,13 @@ from pathlib import Path
 
 import torch
 
+from .checkpoint_format import MODEL_KEYS, read_training_checkpoint
 from .model import FEATURES_PER_CHANNEL, NCAConfig, NoiseNCA, check_finite_weights
 from .model_format import ModelFormatError, load_model_file
 from .pickled_module import NOTEBOOK_CLASS, read_pickled_module
 from .safe_load import CheckpointError, UnsafeCheckpointError, load_checkpoint, map_device
 from .tableaux import TABLEAUX
+from .train_outputs import training_metadata
 
 REQUIRED_KEYS = ("w1.weight", "w1.bias", "w2.weight")
 
@@ -155,8 +157,6 @@ def load_any_model(
 
 
 def _from_training_checkpoint(raw: dict, p: Path) -> tuple[NoiseNCA, dict]:
-    from .train import MODEL_KEYS, read_training_checkpoint, training_metadata
-
     cfg = read_training_checkpoint(raw, p, MODEL_KEYS)
     try:
         model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))

@@ -14,8 +14,10 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .checkpoint_format import checkpoint_path
 from .evaluate import EvalConfig, evaluate_models
-from .train import RESUME_FREE, TrainConfig, checkpoint_path, train_many
+from .train import train_many
+from .train_config import RESUME_FREE, TrainConfig
 
 
 def training_inputs(cfg: TrainConfig) -> dict:

@@ -4,7 +4,7 @@ A .pt file is a pickle, and unpickling an arbitrary pickle can call any function
 ``__reduce__`` payload). So every checkpoint we are handed goes through
 ``torch.load(weights_only=True)``, whose unpickler rebuilds only tensors, containers and
 numbers, plus the few numpy globals our own training checkpoints need (the numpy RNG state
-from ``np.random.get_state()``, see train.py). Anything else is refused before it runs, with
+from ``np.random.get_state()``, see checkpoint_format.py). Anything else is refused before it runs, with
 an error naming what the file asked for.
 """
 

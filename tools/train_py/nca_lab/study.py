@@ -25,7 +25,7 @@ from .variance_components import variance_tables
 from .study_tables import (
     aggregate, aggregate_exact, all_textures, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
 )  # fmt: skip
-from .train import TrainConfig
+from .train_config import TrainConfig
 
 PAPER_TEXTURES = (
     "banded_0037 bubbly_0101 bumpy_0081 calm_water_4 chequered_0050 cobwebbed_0059 cracked_0085 crosshatched_0121 "

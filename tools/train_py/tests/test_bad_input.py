@@ -16,7 +16,8 @@ from nca_lab.cli import quality as quality_cli
 from nca_lab.cli import study as study_cli
 from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
-from nca_lab.train import TrainConfig, train
+from nca_lab.train import train
+from nca_lab.train_config import TrainConfig
 
 TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 

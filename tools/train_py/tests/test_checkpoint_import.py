@@ -95,7 +95,7 @@ def test_bundled_training_checkpoints_load_weights_only(path):
 
 
 def test_a_fresh_training_checkpoint_round_trips(tmp_path):
-    from nca_lab.train import TrainConfig
+    from nca_lab.train_config import TrainConfig
 
     model = active_model()
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)

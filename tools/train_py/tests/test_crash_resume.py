@@ -1,11 +1,12 @@
 """Crash-safe resume: a training process SIGKILLed at any point, inside the checkpoint write
 included, resumes to exactly the run that was never interrupted, and leaves no stray files.
 
-The kills are real: each run is a `nca-train` subprocess. The hook NCA_LAB_TEST_PAUSE=<event>
-(train.py) makes the process announce that event on stderr and wait there; the test then sends
-SIGKILL. Events: step@N (iteration N computed, not applied), finish@N, and for the two files of
-the save at iteration N, pool@N-... and checkpoint@N-... with -partial (the temporary file half
-written), -written (complete, not renamed) and -renamed; cleaned@N (the old pool deleted).
+The kills are real: each run is a `nca-train` subprocess. It installs pause_hook's hook for one
+of the run's events (nca_lab/run_events.py), which makes the process announce that event on
+stderr and wait there; the test then sends SIGKILL. Events: step@N (iteration N computed, not
+applied), finish@N, and for the two files of the save at iteration N, pool@N-... and
+checkpoint@N-... with -partial (the temporary file half written), -written (complete, not
+renamed) and -renamed; cleaned@N (the old pool deleted).
 """
 
 from __future__ import annotations
@@ -20,9 +21,12 @@ from pathlib import Path
 import pytest
 import torch
 
+from nca_lab.checkpoint_format import pool_name
 from nca_lab.safe_load import load_checkpoint
-from nca_lab.train import TrainConfig, pool_name, train
+from nca_lab.train import train
+from nca_lab.train_config import TrainConfig
 
+TESTS = Path(__file__).resolve().parent
 ITERATIONS = 8
 FLAGS = [
     "--iterations", str(ITERATIONS), "--image-size", "32", "--seed-size", "32", "--pool-size", "6", "--batch-size", "2",
@@ -54,13 +58,11 @@ KILL_POINTS = [
 def _run(image: Path, out: Path, pause: str | None = None) -> str:
     """One nca-train process (resuming where a checkpoint exists); killed at `pause` if given.
     Returns its stderr."""
-    cmd = [sys.executable, "-c", "from nca_lab.cli.train import main; main()", str(image), "--out-dir", str(out), *FLAGS]
+    hook = f"import sys; sys.path.insert(0, {str(TESTS)!r}); import pause_hook; pause_hook.install({pause!r}); " if pause else ""
+    cmd = [sys.executable, "-c", hook + "from nca_lab.cli.train import main; main()", str(image), "--out-dir", str(out), *FLAGS]
     if (out / "checkpoint.pt").exists():
         cmd.append("--resume")
     env = {**os.environ, "NCA_LAB_THREADS": "1"}
-    env.pop("NCA_LAB_TEST_PAUSE", None)
-    if pause:
-        env["NCA_LAB_TEST_PAUSE"] = pause
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     watchdog = threading.Timer(120, proc.kill)
     watchdog.start()

@@ -11,7 +11,8 @@ from nca_lab.device import resolve_device
 from nca_lab.evaluate import EvalConfig, evaluate
 from nca_lab.model_format import export_model_folder
 from nca_lab.stack import ModelStack
-from nca_lab.train import TrainConfig, train, train_many
+from nca_lab.train import train, train_many
+from nca_lab.train_config import TrainConfig
 
 
 def _tiny(textures_dir, out, texture="bubbly_0101", seed=0, **kw) -> TrainConfig:

@@ -6,7 +6,8 @@ from dataclasses import replace
 import pytest
 import torch
 
-from nca_lab.train import TrainConfig, train
+from nca_lab.train import train
+from nca_lab.train_config import TrainConfig
 
 
 def tiny(textures_dir, tmp_path, **kw) -> TrainConfig:

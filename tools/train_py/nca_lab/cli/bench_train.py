@@ -24,7 +24,7 @@ from ..model import NoiseNCA
 from ..stack import ModelStack
 from ..tableaux import get_tableau
 from ..threads import configure_threads
-from ..train import training_step
+from ..training_step import training_step
 from ..vgg import VGGFeatures
 from .common import run_cli
 

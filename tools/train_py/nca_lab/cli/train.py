@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..train import TrainConfig, train
+from ..train import train
+from ..train_config import TrainConfig
 from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 
