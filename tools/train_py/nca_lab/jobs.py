@@ -5,7 +5,7 @@ processes or on a Dask cluster), and each is idempotent: a finished job's output
 Keys: a trained model's folder records the inputs it was trained from (inputs.json: every
 training setting but the ones a resume may change); a folder holding another model's inputs is
 an error, never silently reused. Evaluation results are keyed by the model's weights and every
-setting that affects them (evaluate.py).
+setting that affects them (eval_cache.py).
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from .checkpoint_format import checkpoint_path
-from .evaluate import EvalConfig, evaluate_models
+from .eval_config import EvalConfig
+from .evaluate import evaluate_models
 from .train import train_many
 from .train_config import RESUME_FREE, TrainConfig
 

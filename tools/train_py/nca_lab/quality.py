@@ -2,7 +2,7 @@
 
 Every model is grown from its seeded noise with its own training solver at dt 1 for `horizon`
 time units, `runs` runs, and scored with its own texture loss against its own target: the mean
-over the last `window` time units, one sample every `loss_every` (nca_lab.evaluate.run_points;
+over the last `window` time units, one sample every `loss_every` (nca_lab.eval_runners.run_points;
 models of one training solver, grid size and shape run as one batched rollout). Two references
 are computed with the same loss and the same feature sampling:
 
@@ -19,7 +19,7 @@ learned), whatever the grid size: a local rule grows patterns of a fixed pixel s
 the 128 px target (the loss compares feature distributions, so the sizes need not agree), as is
 the target-vs-itself crop of the same side.
 
-Criterion. A model *forms its texture* when no run diverged (nca_lab.evaluate's criterion:
+Criterion. A model *forms its texture* when no run diverged (nca_lab.eval_config's criterion:
 a non-finite value or |s| > 10) and its grown loss is below `threshold` (default 0.5) times its
 noise baseline; ratio = grown loss / noise baseline. Why 0.5, from measurements (64 px grid):
 - the four bundled 128 px models at t = 1000 (docs/results/quality/quality.md): noise baseline
@@ -47,7 +47,9 @@ from tqdm import tqdm
 
 from .checkpoint_import import load_any_model
 from .device import resolve_device
-from .evaluate import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig, PointResult, model_label, resolve_target, run_points, target_size
+from .eval_config import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig
+from .eval_models import model_label, resolve_target, target_size
+from .eval_runners import PointResult, run_points
 from .images import load_target
 from .loss import TextureLoss
 from .model import NoiseNCA, to_rgb

@@ -44,11 +44,13 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
 from .atomic_file import write_atomic
 from .checkpoint_import import load_any_model
-from .evaluate import model_label, read_results, weights_digest
+from .eval_cache import weights_digest
+from .eval_models import model_label
+from .eval_results import read_results
 from .model import NoiseNCA
 from .stability import amplification, format_eigenvalues, real_axis_limit, row_eigenvalues, stable_dt
-from .tableaux import get_tableau
 from .stiffness_points import write_points
+from .tableaux import get_tableau
 
 
 

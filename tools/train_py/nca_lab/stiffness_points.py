@@ -130,7 +130,7 @@ def markdown(points: list[dict]) -> str:
 
 def write_points(stiffness_rows: list[dict], eval_rows: list[dict], out: Path) -> list[dict]:
     """stiffness_points.csv and stiffness_points.md in `out`, from nca-eval's result rows
-    (evaluate.read_results)."""
+    (eval_results.read_results)."""
     points = point_rows(stiffness_rows, eval_rows)
     if not points:
         raise ValueError("the evaluation results hold no fixed-step point of any of these models; were they evaluated under the same names?")

@@ -13,8 +13,9 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .evaluate import EvalConfig, check_config, check_solver_settings, read_results, write_results
 from .device import resolve_device
+from .eval_config import EvalConfig, check_config, check_solver_settings
+from .eval_results import read_results, write_results
 from .job_runner import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_effect_sizes, plot_loss_vs_dt, texture_grid

@@ -19,14 +19,17 @@ import torch
 
 from nca_lab.cli import evaluate as eval_cli
 from nca_lab.cli import study as study_cli
-from nca_lab.evaluate import EvalConfig, evaluate, read_results, run_point, sample_times
+from nca_lab.eval_config import EvalConfig, sample_times
+from nca_lab.eval_results import read_results, write_results
+from nca_lab.eval_runners import run_point
+from nca_lab.evaluate import evaluate
 from nca_lab.loss import TextureLoss
 from nca_lab.model import NoiseNCA
 from nca_lab.model_format import export_model_folder
 from nca_lab.solvers import AdaptiveIntegrator, Controller, StepSizeTooSmall, embedded_step, error_norm, rk_step, solve_adaptive
-from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX, get_tableau
 from nca_lab.study import write_tables
 from nca_lab.study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, loss_table, per_texture_table
+from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX, get_tableau
 
 from conftest import REPO, active_model
 
@@ -516,7 +519,6 @@ def test_only_adaptive_solvers_still_make_tables(tmp_path):
 def test_the_tables_merge_a_fixed_step_and_an_exact_flow_evaluation(tmp_path):
     """nca-study --from-eval A B: the fixed-step points of one nca-eval output and the exact flow of
     another make one set of tables, the same as from their rows together; overlapping outputs are refused."""
-    from nca_lab.evaluate import write_results
     from nca_lab.study import tables_from_results
 
     rows = _rows_with_exact_flow()

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from nca_lab.evaluate import EvalConfig, evaluate
+from nca_lab.eval_config import EvalConfig
+from nca_lab.evaluate import evaluate
 from nca_lab.model_format import export_model_folder
 
 from conftest import active_model

@@ -4,7 +4,10 @@ import math
 import pytest
 import torch
 
-from nca_lab.evaluate import EvalConfig, evaluate, read_results, run_point
+from nca_lab.eval_config import EvalConfig
+from nca_lab.eval_results import read_results
+from nca_lab.eval_runners import run_point
+from nca_lab.evaluate import evaluate
 from nca_lab.loss import TextureLoss
 from nca_lab.model_format import export_model_folder
 from nca_lab.tableaux import TABLEAUX
@@ -60,7 +63,7 @@ def test_score_is_the_mean_over_the_window(textures_dir):
 
 
 def test_the_target_is_at_the_models_training_size_not_the_grids(tmp_path, textures_dir):
-    """A 64 px model on a 32 px grid is scored against the 64 px target (evaluate.target_size): the
+    """A 64 px model on a 32 px grid is scored against the 64 px target (eval_models.target_size): the
     pixel scale it learned. The same weights recorded as trained at 32 px score differently."""
     from nca_lab.images import load_target
 

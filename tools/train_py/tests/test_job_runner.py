@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from conftest import active_model
-from nca_lab.evaluate import EvalConfig, evaluate
+from nca_lab.eval_config import EvalConfig
+from nca_lab.evaluate import evaluate
 from nca_lab.job_runner import run_jobs
 from nca_lab.jobs import TrainJob
 from nca_lab.study import PRESETS, Execution, run_study

@@ -8,7 +8,8 @@ import torch
 
 from conftest import active_model
 from nca_lab.device import resolve_device
-from nca_lab.evaluate import EvalConfig, evaluate
+from nca_lab.eval_config import EvalConfig
+from nca_lab.evaluate import evaluate
 from nca_lab.model_format import export_model_folder
 from nca_lab.stack import ModelStack
 from nca_lab.train import train, train_many

@@ -2,7 +2,7 @@ import csv
 
 import pytest
 
-from nca_lab.evaluate import write_results
+from nca_lab.eval_results import write_results
 from nca_lab.model_format import export_model_folder
 from nca_lab.stiffness import StiffnessConfig, run_stiffness
 from nca_lab.stiffness_points import confusion, largest_amplification, point_rows, summary

@@ -2,7 +2,7 @@
 
 The study's evaluation grid at a reduced size (default: the issue's yardstick, 60 models x 3 test
 solvers at dt 1, a 48 px grid, 1 run, 1000 time units): once with every model of a point in one
-batched rollout (evaluate.run_points over a ModelStack), once model by model, and the ratio. The
+batched rollout (eval_runners.run_points over a ModelStack), once model by model, and the ratio. The
 models are the shipped ones (public/models/*/model.json), repeated to the count asked for, so
 divergence and early stops are those of trained models. Both ways give the same scores (the
 table prints the largest difference). A benchmark, not a test: it asserts nothing.
@@ -20,7 +20,9 @@ import torch
 
 from ..checkpoint_import import load_any_model
 from ..device import DEVICES, resolve_device
-from ..evaluate import EvalConfig, resolve_target, run_points
+from ..eval_config import EvalConfig
+from ..eval_models import resolve_target
+from ..eval_runners import run_points
 from ..images import load_target
 from ..loss import TextureLoss
 from ..stack import ModelStack

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..evaluate import EvalConfig, evaluate
+from ..eval_config import EvalConfig
+from ..evaluate import evaluate
 from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 

@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..device import DEVICES
-from ..evaluate import check_solver_settings
+from ..eval_config import check_solver_settings
 from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
 from .common import Parser, check_output_dir, run_cli
 

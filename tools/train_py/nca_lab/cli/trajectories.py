@@ -14,7 +14,8 @@ from tqdm import tqdm
 
 from ..atomic_file import write_atomic
 from ..checkpoint_import import load_any_model
-from ..evaluate import model_label, weights_digest
+from ..eval_cache import weights_digest
+from ..eval_models import model_label
 from ..threads import configure_threads
 from ..trajectories import TRAJECTORY_COLUMNS, VALIDATION_REFERENCE, VALIDATION_SETTINGS, compare_to_reference, parse_setting
 from .common import Parser, check_output_dir, run_cli
