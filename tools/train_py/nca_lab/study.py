@@ -13,8 +13,9 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .evaluate import EvalConfig, check_config, check_solver_settings, read_results, write_results
 from .device import resolve_device
+from .eval_config import EvalConfig, check_config, check_solver_settings
+from .eval_results import read_results, write_results
 from .job_runner import run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_effect_sizes, plot_loss_vs_dt, texture_grid
@@ -25,7 +26,7 @@ from .variance_components import variance_tables
 from .study_tables import (
     aggregate, aggregate_exact, all_textures, axes, convergence_table, exact_flow_table, exact_keys, loss_table, per_texture_table, to_markdown, wilcoxon_tables,
 )  # fmt: skip
-from .train import TrainConfig
+from .train_config import TrainConfig
 
 PAPER_TEXTURES = (
     "banded_0037 bubbly_0101 bumpy_0081 calm_water_4 chequered_0050 cobwebbed_0059 cracked_0085 crosshatched_0121 "

@@ -8,7 +8,7 @@ import re
 
 from nca_lab.codegen import GENERATED, field_filters_wgsl, solver_coefficients_ts, stale
 from nca_lab.model import raw_stencils
-from nca_lab.solvers import EMBEDDED_PAIRS, TABLEAUX
+from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX
 
 from conftest import REPO
 
