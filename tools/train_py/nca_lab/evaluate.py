@@ -16,7 +16,7 @@ from tqdm import tqdm
 from .checkpoint_import import load_any_model
 from .device import resolve_device
 from .eval_cache import cache_key, cache_settings, cached_rows, save_rows
-from .eval_config import DEFAULT_DIVERGENCE_BOUND, EvalConfig, check_config, eval_points
+from .eval_config import EvalConfig, check_config, eval_points
 from .eval_models import EvalModel, model_label, resolve_target, target_size
 from .eval_results import point_rows, write_results
 from .eval_runners import run_points
@@ -29,7 +29,7 @@ from .threads import configure_threads
 from .vgg import VGGFeatures
 
 # codegen.py and fixtures.py read the bound from here.
-__all__ = ["DEFAULT_DIVERGENCE_BOUND", "EvalConfig", "evaluate", "evaluate_models"]
+__all__ = ["EvalConfig", "evaluate", "evaluate_models"]
 
 
 def evaluate_models(cfg: EvalConfig) -> list[dict]:

@@ -17,11 +17,12 @@ import numpy as np
 import torch
 
 from .alignment import ALIGNMENTS, MAX_ROTATION_DEGREES, perception_angles
-from .evaluate import DEFAULT_DIVERGENCE_BOUND
+from .eval_config import DEFAULT_DIVERGENCE_BOUND
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, MODEL_LIMITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
 from .noise import pcg_hash, seeded_state_numpy
-from .solvers import EMBEDDED_PAIRS, LAND_STRETCH, TABLEAUX, AdaptiveIntegrator, Controller
+from .solvers import LAND_STRETCH, AdaptiveIntegrator, Controller
+from .tableaux import EMBEDDED_PAIRS, TABLEAUX
 
 GOLDEN_HEIGHT, GOLDEN_WIDTH = 24, 32  # not square, so a transposed index shows
 GOLDEN_SEED = 7

@@ -17,9 +17,6 @@ from typing import Callable, Sequence, TypeVar
 
 import torch
 
-# The coefficients are read from here too (codegen.py, fixtures.py), so the tables stay importable
-# beside the executor that runs them.
-from .tableaux import EMBEDDED_PAIRS, TABLEAUX  # noqa: F401
 from .tableaux import EmbeddedPair, Tableau
 
 T = TypeVar("T")
