@@ -1,7 +1,7 @@
 import { PAIR_NAMES, SOLVER_NAMES } from './coefficients.generated.js';
 
 // The names of every solver an engine runs: the fixed-step tableaux (tableaux.ts) and the
-// embedded pairs (pairs.ts), in Python's order (nca_lab/solvers.py, generated into
+// embedded pairs (pairs.ts), in Python's order (nca_lab/tableaux.py, generated into
 // coefficients.generated.ts). Here, apart from both, so that neither imports the other for a name.
 
 export { PAIR_NAMES, SOLVER_NAMES };

@@ -5,7 +5,7 @@ import type { Tableau } from './tableaux.js';
 export { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIR_NAMES, type PairName } from './names.js';
 
 // The embedded Runge-Kutta pairs (adaptive solvers), generated from EMBEDDED_PAIRS of
-// tools/train_py/nca_lab/solvers.py (tests/ts/pairs.test.ts compares them with
+// tools/train_py/nca_lab/tableaux.py (tests/ts/pairs.test.ts compares them with
 // tests/fixtures/adaptive.json). One set of stages gives two solutions; the higher-order
 // one (b) is carried on, dt * sum_i e_i k_i with e = b - b_hat estimates the local error.
 
@@ -23,7 +23,7 @@ export interface EmbeddedPair {
   readonly fsal: boolean;
 }
 
-/** The coefficients are Python's (nca_lab/solvers.py), generated into coefficients.generated.ts. */
+/** The coefficients are Python's (nca_lab/tableaux.py), generated into coefficients.generated.ts. */
 export const PAIRS: Readonly<Record<PairName, EmbeddedPair>> = Object.freeze(
   PAIR_NAMES.reduce(
     (all, name) => {

@@ -1,4 +1,4 @@
-// The Butcher tableaux of every solver, generated from tools/train_py/nca_lab/solvers.py
+// The Butcher tableaux of every solver, generated from tools/train_py/nca_lab/tableaux.py
 // (tests/ts/tableaux.test.ts compares them with tests/fixtures/tableaux.json as well).
 
 import { TABLEAU_COEFFICIENTS } from './coefficients.generated.js';
@@ -19,7 +19,7 @@ export interface Tableau {
   readonly order: number;
 }
 
-/** The coefficients are Python's (nca_lab/solvers.py), generated into coefficients.generated.ts. */
+/** The coefficients are Python's (nca_lab/tableaux.py), generated into coefficients.generated.ts. */
 export const TABLEAUX: Readonly<Record<SolverName, Tableau>> = Object.freeze(
   SOLVER_NAMES.reduce((all, name) => Object.assign(all, { [name]: Object.freeze({ name, ...TABLEAU_COEFFICIENTS[name] }) }), {} as Record<SolverName, Tableau>),
 );
