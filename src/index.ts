@@ -23,16 +23,9 @@ export {
   leaseSharedDevice,
 } from './host/backend.js';
 export { type AnyEngine, type CreateEngineOptions, createEngine, type StartedEngine, startEngine } from './host/factory.js';
-export {
-  type DivergencePolicy,
-  type FrameScheduler,
-  Player,
-  type PlayerEvents,
-  type PlayerOptions,
-  type PlayerReadyEvent,
-  type PlayerState,
-} from './host/player.js';
+export { Player } from './host/player.js';
 export type { Checkpoint, PlayerCanvas, PlayerLane } from './host/player-lane.js';
+export type { DivergencePolicy, FrameScheduler, PlayerEvents, PlayerOptions, PlayerReadyEvent, PlayerState } from './host/player-types.js';
 export { type Recovered, recreateEngine } from './host/recover.js';
 export { DEFAULT_RECOVERY_POLICY, LossBudget, type RecoveryPlan, type RecoveryPolicy } from './host/recovery-policy.js';
 export { DEFAULT_FETCH_TIMEOUT_MS, type Fetch, type FetchOptions, fetchCapped } from './load/fetch-capped.js';
