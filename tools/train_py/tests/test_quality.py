@@ -80,3 +80,16 @@ def test_cli_bad_input_is_one_line(tmp_path, textures_dir, monkeypatch, capsys):
         quality_cli.main()
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and err.startswith("error:") and "missing" in err and "\n" not in err
+
+
+def test_strict_is_a_gate_naming_the_failing_models(tmp_path, textures_dir, monkeypatch, capsys):
+    still = _export(tmp_path, NoiseNCA(), "still", image_size=32)  # never grows a texture: fails
+    argv = ["nca-quality", still, "--textures-dir", str(textures_dir), "--out", str(tmp_path / "q"), "--horizon", "4", "--window", "2", "--loss-every", "1", "--runs", "1", "--size", "32", "--no-progress"]
+    monkeypatch.setattr(sys, "argv", argv)
+    quality_cli.main()  # without --strict a failing model is a finding, not an error: exit 0
+    assert "1 fail: still" in capsys.readouterr().out
+    monkeypatch.setattr(sys, "argv", [*argv, "--strict"])
+    with pytest.raises(SystemExit) as e:
+        quality_cli.main()
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 1 and err == "nca-quality: 1 of 1 models fail the quality gate (--strict): still"
