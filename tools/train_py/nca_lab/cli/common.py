@@ -19,7 +19,9 @@ class Parser(argparse.ArgumentParser):
     """argparse whose errors are one line (`error: ...`, exit 2), like every other error of a command."""
 
     def error(self, message: str) -> typing.NoReturn:
-        print(f"error: {message} (see {self.prog} --help)", file=sys.stderr)
+        # The message quotes what was typed: a control character in it (a stray \r) is shown escaped, on the one line.
+        shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+        print(f"error: {shown} (see {self.prog} --help)", file=sys.stderr)
         sys.exit(2)
 
 
