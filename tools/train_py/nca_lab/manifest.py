@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -78,8 +79,22 @@ def read_manifest(manifest: Path) -> dict:
 
 
 def update_manifest(manifest: Path, model_json: Path) -> dict:
-    """Add (or replace, by id) the entry for one exported model folder. The file is replaced
-    atomically, so a page never reads half of it (writers serialise with a lock: train-models.sh)."""
+    """Add (or replace, by id) the entry for one exported model folder. The read, the merge and
+    the write happen under an flock beside the manifest, so exports run at once each add their
+    entry (none is lost to another's write), and the file is replaced atomically, so a page never
+    reads half of it."""
+    manifest.parent.mkdir(parents=True, exist_ok=True)
+    # Its own lock file: train-models.sh holds an flock on .manifest.lock around the whole
+    # command, and a second flock on that file from inside it would wait for itself.
+    fd = os.open(manifest.parent / f".{manifest.name}.merge-lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        return _merge_entry(manifest, model_json)
+    finally:
+        os.close(fd)
+
+
+def _merge_entry(manifest: Path, model_json: Path) -> dict:
     from .model_format import FILE_LIMITS  # torch-heavy: only when a manifest is written
 
     current = read_manifest(manifest)

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from nca_lab.cli import evaluate as eval_cli
 from nca_lab.cli import export as export_cli
 from nca_lab.cli import train as train_cli
+from nca_lab.output_lock import LOCK_NAME
 
 TRAIN_FLAGS = [
     "--iterations", "2", "--image-size", "32", "--seed-size", "32", "--pool-size", "4", "--batch-size", "2", "--reseed-every", "2",
@@ -69,7 +70,9 @@ def assert_ran_or_refused(code: int, err: str, out: Path, argv: list[str]) -> No
     assert code in (0, 2), f"exit {code} for {argv!r}: {err}"
     if code == 2:
         assert len(err.splitlines()) == 1 and err.startswith("error: "), f"{argv!r}: {err!r}"
-        assert not out.exists() or not any(out.iterdir()), f"{argv!r} was refused but wrote {sorted(p.name for p in out.iterdir())}"
+        # The folder's lock (output_lock.py) is not output: a refused run may leave it, and nothing else.
+        written = sorted(p.name for p in out.iterdir() if p.name != LOCK_NAME) if out.exists() else []
+        assert written == [], f"{argv!r} was refused but wrote {written}"
 
 
 FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow], derandomize=True)

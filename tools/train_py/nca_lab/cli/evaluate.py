@@ -6,6 +6,7 @@ import argparse
 
 from ..eval_config import EvalConfig
 from ..evaluate import evaluate
+from ..output_lock import exclusive_output
 from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 
@@ -19,7 +20,9 @@ def parser() -> argparse.ArgumentParser:
 def _main() -> None:
     args = parser().parse_args()
     check_output_dir(args.out, "--out")
-    rows = evaluate(config_from_args(EvalConfig, args, models=args.models))
+    cfg = config_from_args(EvalConfig, args, models=args.models)
+    with exclusive_output(args.out, "--out"):
+        rows = evaluate(cfg)
     diverged = sum(r["diverged"] for r in rows)
     print(f"{len(rows)} runs, {diverged} diverged; results in {args.out}/results.csv and results.json")
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..device import DEVICES
 from ..eval_config import check_solver_settings
+from ..output_lock import exclusive_output
 from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
 from .common import Parser, check_output_dir, run_cli
 
@@ -65,6 +66,12 @@ def _main() -> None:
     check_solver_settings(template)  # before any training
     if (args.replicates or args.reference or args.trajectories) and not args.from_eval:
         raise ValueError("--replicates, --reference and --trajectories go with --from-eval (the first training runs' results)")
+    with exclusive_output(out, "--out"):
+        _run(args, out, ex, template)
+
+
+def _run(args: argparse.Namespace, out: Path, ex: Execution, template) -> None:
+    """The study's work, under the lock of its output folder."""
     if args.from_eval:
         tables_from_results(args.from_eval, out, args.replicates, args.reference, args.trajectories)
     elif args.models:

@@ -6,6 +6,7 @@ import argparse
 
 from ..train import train
 from ..train_config import TrainConfig
+from ..output_lock import exclusive_output
 from .common import Parser, add_dataclass_flags, check_output_dir, config_from_args, run_cli
 
 
@@ -21,7 +22,8 @@ def _main() -> None:
     args = parser().parse_args()
     cfg = config_from_args(TrainConfig, args, image=args.image)
     check_output_dir(cfg.out_dir, "--out-dir")
-    result = train(cfg, resume=args.resume)
+    with exclusive_output(cfg.out_dir, "--out-dir"):
+        result = train(cfg, resume=args.resume)
     n = len(result.losses)
     # The figure model.json records (a mean over the last iterations' texture losses), not the
     # last iteration's noisy total, so the log and the metadata agree.
