@@ -30,8 +30,24 @@ def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], e
         if event:
             events().reached(f"{event}-written")
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         tmp.unlink(missing_ok=True)  # an interrupted save keeps the previous file and leaves nothing
+        os_error = _os_error_in(e)
+        if os_error is not None and os_error is not e:
+            # torch.save reports a full disk as a RuntimeError of its zip writer, the OSError
+            # only in its context: the caller gets the OSError, naming the file it was writing.
+            raise OSError(os_error.errno, os_error.strerror, str(path)) from None
         raise
     if event:
         events().reached(f"{event}-renamed")
+
+
+def _os_error_in(e: BaseException) -> OSError | None:
+    """The OSError in an exception's chain (itself, its cause or its context), if any."""
+    seen: set[int] = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, OSError):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None

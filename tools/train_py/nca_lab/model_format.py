@@ -13,7 +13,6 @@ import base64
 import hashlib
 import json
 import math
-import os
 import re
 from dataclasses import replace
 from datetime import datetime, timezone
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .atomic_file import write_atomic
 from .images import png_bytes
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, NCAConfig, NoiseNCA, check_finite_weights
 from .tableaux import TABLEAUX
@@ -168,12 +168,12 @@ def export_model_folder(model: NoiseNCA, folder: str | Path, training: dict, tar
     except ValueError as e:
         raise ModelFormatError(f"refusing to write {folder / 'model.json'}, which the model loader would refuse: {e}") from None
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "field.onnx").write_bytes(onnx)
+    # Each file whole or not at all (a full disk leaves the old one, or none), model.json last:
+    # a folder with model.json is complete.
+    write_atomic(folder / "field.onnx", onnx)
     if png is not None:
-        (folder / "target.png").write_bytes(png)
-    tmp = folder / f".model.json.{os.getpid()}.tmp"
-    tmp.write_text(text)
-    os.replace(tmp, folder / "model.json")  # last, whole: a folder with model.json is complete
+        write_atomic(folder / "target.png", png)
+    write_atomic(folder / "model.json", text)
     return folder / "model.json"
 
 

@@ -1,10 +1,10 @@
 """One writer per output folder. Two runs of nca-eval, nca-study or nca-train into one folder
 would each write its own results over the other's and both report success; so each takes an
 exclusive lock on its folder first, and a second run refuses at once with one line naming
-the holder (its command, PID and start time). The lock is an flock on `.nca-lock` in the
-folder: the kernel drops it when its process ends, however it ends, so the lock of a killed
-run never blocks the next one. The file itself stays (removing it would race with a run
-opening it) and holds the last holder's details."""
+the holder (its command, PID and start time). The lock is an flock on the folder itself: the
+kernel drops it when its process ends, however it ends, so the lock of a killed run never
+blocks the next one. While it is held, `.nca-lock` in the folder names the holder; the holder
+removes it before letting go (a killed one leaves it, and the next holder rewrites it)."""
 
 from __future__ import annotations
 
@@ -24,12 +24,12 @@ class OutputBusyError(ValueError):
     """Another run holds the output folder (a ValueError: the CLIs print it as one error line)."""
 
 
-def _holder(fd: int) -> str:
+def _holder(info: Path) -> str:
     try:
-        info = json.loads(os.pread(fd, 4096, 0).decode("utf-8") or "{}")
-        return f"{info['command']} (PID {info['pid']}, started {info['started']})"
+        held = json.loads(info.read_text(encoding="utf-8")[:4096])
+        return f"{held['command']} (PID {held['pid']}, started {held['started']})"
     except (ValueError, KeyError, TypeError, OSError):
-        return "another run (its details are not readable yet)"
+        return "another run (its details are not written yet)"
 
 
 @contextmanager
@@ -37,18 +37,22 @@ def exclusive_output(folder: str | Path, flag: str) -> Iterator[Path]:
     """Holds the lock of `folder` (created if missing) for the block; OutputBusyError at once when another run holds it."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    info = out / LOCK_NAME
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        holder = _holder(fd)
-        os.close(fd)
-        raise OutputBusyError(f"{flag} {out} is in use by {holder}; wait for it to finish or choose another folder") from None
-    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputBusyError(f"{flag} {out} is in use by {_holder(info)}; wait for it to finish or choose another folder") from None
         command = Path(sys.argv[0]).name[:100] or "python"
         started = time.strftime("%Y-%m-%d %H:%M:%S %Z", time.localtime())
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, json.dumps({"pid": os.getpid(), "started": started, "command": command}).encode("utf-8"), 0)
-        yield out
+        try:
+            info.write_text(json.dumps({"pid": os.getpid(), "started": started, "command": command}))
+        except OSError as e:  # a full disk: say which file
+            raise OSError(e.errno, e.strerror, str(info)) from None
+        try:
+            yield out
+        finally:
+            info.unlink(missing_ok=True)  # while still held: the next holder's details are never removed
     finally:
         os.close(fd)  # releases the lock

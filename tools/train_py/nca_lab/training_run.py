@@ -152,7 +152,18 @@ class ModelRun:
             "seconds": self.seconds,
             "rng": {"torch": self.rng.state, "numpy": self.numpy_rng, "python": self.python_rng},
         }
-        save_checkpoint(self.out_dir, self.iteration, self.pool, state)
+        try:
+            save_checkpoint(self.out_dir, self.iteration, self.pool, state)
+        except OSError as e:
+            raise OSError(e.errno, f"{e.strerror} (saving iteration {self.iteration}; {self._intact()})", e.filename) from None
+
+    def _intact(self) -> str:
+        """What a failed save left: the pair it did not replace."""
+        try:
+            saved = load_checkpoint(checkpoint_path(self.out_dir))["iteration"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return "no checkpoint was written before it"
+        return f"the checkpoint of iteration {saved} is intact: nca-train --resume continues from it once there is room"
 
     def finish(self) -> TrainResult:
         events().reached(f"finish@{self.iteration}")

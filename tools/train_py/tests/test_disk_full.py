@@ -1,0 +1,87 @@
+"""A full disk is one line, not a traceback: nca-train, nca-eval and nca-export with their output on
+a small tmpfs exit 2 with `error: [Errno 28] No space left on device ...` naming the file, training
+also says which checkpoint is intact, nothing half-written is left, and a resume after room is
+made continues from that checkpoint. Needs root to mount the tmpfs (the project's machines run
+as root); elsewhere the module is skipped, saying why."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import pytest
+
+from nca_lab.cli import evaluate as eval_cli
+from nca_lab.cli import export as export_cli
+from nca_lab.cli import train as train_cli
+from nca_lab.safe_load import load_checkpoint
+
+# A pool of 16 states at 32 px is 786 kB: 1.2 MB holds the first checkpoint-and-pool pair but not
+# the second pool, which is written before the first goes.
+TRAIN_FLAGS = [
+    "--iterations", "4", "--image-size", "32", "--seed-size", "32", "--pool-size", "16", "--batch-size", "2", "--reseed-every", "2",
+    "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
+]  # fmt: skip
+TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of 1.2 MB; yields (mount point, resize(size))."""
+    point = tmp_path / f"disk-{uuid.uuid4().hex[:6]}"
+    point.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1200k", "tmpfs", str(point)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip() or 'mount failed'}): the full-disk tests need root")
+
+    def resize(size: str) -> None:
+        subprocess.run(["mount", "-o", f"remount,size={size}", str(point)], check=True)
+
+    yield point, resize
+    subprocess.run(["umount", "-l", str(point)], check=False)
+
+
+def one_error_line(main, argv, monkeypatch, capsys) -> str:
+    monkeypatch.setattr(sys, "argv", ["prog", *map(str, argv)])
+    with pytest.raises(SystemExit) as e:
+        main()
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("error: "), err
+    return err
+
+
+def leftovers(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
+
+
+def test_training_on_a_full_disk_says_so_and_which_checkpoint_is_intact_then_resumes(small_disk, textures_dir, monkeypatch, capsys):
+    point, resize = small_disk
+    out = point / "run"
+    argv = [textures_dir / "bubbly_0101.jpg", *TRAIN_FLAGS, "--out-dir", out]
+    err = one_error_line(train_cli.main, argv, monkeypatch, capsys)
+    assert "[Errno 28] No space left on device" in err and "saving iteration 4" in err and str(out / "pool-00000004.pt") in err, err
+    assert "the checkpoint of iteration 2 is intact: nca-train --resume continues from it" in err, err
+    assert leftovers(out) == [] and not (out / "pool-00000004.pt").exists()
+    assert load_checkpoint(out / "checkpoint.pt")["iteration"] == 2
+    resize("8m")
+    monkeypatch.setattr(sys, "argv", ["nca-train", *map(str, argv), "--resume"])
+    train_cli.main()
+    done = load_checkpoint(out / "checkpoint.pt")
+    assert done["iteration"] == 4 and done["exact_resume"] is True
+
+
+def test_evaluation_and_export_on_a_full_disk_are_one_line(small_disk, textures_dir, tmp_path, monkeypatch, capsys):
+    point, resize = small_disk
+    trained = tmp_path / "trained"
+    monkeypatch.setattr(sys, "argv", ["nca-train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--iterations", "2", "--out-dir", str(trained)])
+    train_cli.main()
+    filler = point / "filler"
+    subprocess.run(["dd", "if=/dev/zero", f"of={filler}", "bs=1k", "count=2000"], capture_output=True)  # fills the disk (dd stops at its end)
+    err = one_error_line(eval_cli.main, [trained / "export", *TINY_EVAL, "--textures-dir", textures_dir, "--out", point / "eval"], monkeypatch, capsys)
+    assert "[Errno 28] No space left on device" in err and str(point / "eval") in err, err
+    err = one_error_line(export_cli.main, [trained / "checkpoint.pt", "--out", point / "model"], monkeypatch, capsys)
+    assert "[Errno 28] No space left on device" in err and str(point / "model") in err, err
+    for folder in (point / "eval", point / "model"):
+        assert not folder.exists() or leftovers(folder) == []
