@@ -8,6 +8,7 @@ removes it before letting go (a killed one leaves it, and the next holder rewrit
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -36,6 +37,7 @@ def _holder(info: Path) -> str:
 def exclusive_output(folder: str | Path, flag: str) -> Iterator[Path]:
     """Holds the lock of `folder` (created if missing) for the block; OutputBusyError at once when another run holds it."""
     out = Path(folder)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
     info = out / LOCK_NAME
@@ -54,5 +56,9 @@ def exclusive_output(folder: str | Path, flag: str) -> Iterator[Path]:
             yield out
         finally:
             info.unlink(missing_ok=True)  # while still held: the next holder's details are never removed
+            if created:
+                # A run refused before it wrote anything leaves no folder behind either.
+                with contextlib.suppress(OSError):
+                    out.rmdir()
     finally:
         os.close(fd)  # releases the lock
