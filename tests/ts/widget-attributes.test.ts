@@ -25,6 +25,7 @@ describe('<noise-nca> attributes', () => {
         paused: false,
         rotation: 0,
         alignment: 'cartesian',
+        fetchTimeout: 30,
       },
     });
   });
@@ -49,6 +50,7 @@ describe('<noise-nca> attributes', () => {
       paused: '',
       rotation: '-22.5',
       alignment: 'bipolar',
+      'fetch-timeout': '5',
     });
     expect(r).toEqual({
       ok: true,
@@ -65,6 +67,7 @@ describe('<noise-nca> attributes', () => {
         paused: true,
         rotation: -22.5,
         alignment: 'bipolar',
+        fetchTimeout: 5,
       },
     });
   });
@@ -90,6 +93,7 @@ describe('<noise-nca> attributes', () => {
     [{ src: 'a', rotation: '-360001' }, 'rotation', '-360001', 'rotation="-360001" must be a number of degrees in [-360000, 360000]'],
     [{ src: 'a', alignment: 'spiral' }, 'alignment', 'spiral', 'alignment="spiral" must be one of cartesian, polar, bipolar'],
     [{ src: 'a', alignment: 'POLAR' }, 'alignment', 'POLAR', 'alignment="POLAR" must be one of cartesian, polar, bipolar'],
+    [{ src: 'a', 'fetch-timeout': '0' }, 'fetch-timeout', '0', 'fetch-timeout="0" must be an integer in [1, 600]'],
   ] as const)('%j: %s', (attrs, attribute, value, message) => {
     expect(parse(attrs)).toEqual({ ok: false, errors: [{ attribute, value, message }] });
   });
