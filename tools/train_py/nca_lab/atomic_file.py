@@ -33,9 +33,10 @@ def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], e
     except BaseException as e:
         tmp.unlink(missing_ok=True)  # an interrupted save keeps the previous file and leaves nothing
         os_error = _os_error_in(e)
-        if os_error is not None and os_error is not e:
+        if os_error is not None and (os_error is not e or os_error.filename is None):
             # torch.save reports a full disk as a RuntimeError of its zip writer, the OSError
-            # only in its context: the caller gets the OSError, naming the file it was writing.
+            # only in its context, and a plain write's OSError names no file: the caller gets
+            # the OSError, naming the file it was writing.
             raise OSError(os_error.errno, os_error.strerror, str(path)) from None
         raise
     if event:

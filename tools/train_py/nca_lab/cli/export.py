@@ -49,12 +49,7 @@ def _main() -> None:
     if image:
         meta["texture"] = image.name
     out = Path(args.out)
-    try:
-        model_json = export_model_folder(model, out, meta, target, name=args.name or out.name)
-    except OSError as e:
-        if e.filename is not None:
-            raise
-        raise OSError(e.errno, f"{e.strerror} (writing the model folder)", str(out)) from None  # a write past a full disk names no file itself
+    model_json = export_model_folder(model, out, meta, target, name=args.name or out.name)
     print(f"wrote {model_json}, {out / 'field.onnx'}" + (f", {out / 'target.png'}" if target is not None else ""))
     if args.manifest:
         update_manifest(Path(args.manifest), model_json)
