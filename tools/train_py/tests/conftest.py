@@ -12,6 +12,28 @@ TEXTURES = REPO.parent / "shared" / "textures"
 
 configure_threads()
 
+# A tiny real training run and a tiny evaluation: what the command-line tests run their CLIs with.
+TRAIN_FLAGS = [
+    "--iterations", "2", "--image-size", "32", "--seed-size", "32", "--pool-size", "4", "--batch-size", "2", "--reseed-every", "2",
+    "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
+]  # fmt: skip
+# Evaluation flags for a tiny nca-eval (one run, 16 px, Euler at dt 1, two time units).
+TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
+
+
+@pytest.fixture(scope="module")
+def trained(textures_dir, tmp_path_factory) -> Path:
+    """A real nca-train output folder (checkpoint.pt, its pool, export/), 2 iterations at 32 px."""
+    import sys
+
+    from nca_lab.cli import train as train_cli
+
+    out = tmp_path_factory.mktemp("trained") / "run"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sys, "argv", ["nca-train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--out-dir", str(out)])
+        train_cli.main()
+    return out
+
 
 @pytest.fixture(scope="session")
 def textures_dir() -> Path:

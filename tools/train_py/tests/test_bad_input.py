@@ -18,8 +18,8 @@ from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
 from nca_lab.train import train
 from nca_lab.train_config import TrainConfig
+from conftest import TINY_EVAL, TRAIN_FLAGS
 
-TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 
 
 def cli_error(main, argv: list[str], monkeypatch, capsys) -> str:
@@ -32,21 +32,6 @@ def cli_error(main, argv: list[str], monkeypatch, capsys) -> str:
     assert len(err.splitlines()) == 1 and err.startswith("error: "), err
     return err
 
-
-TRAIN_FLAGS = [
-    "--iterations", "2", "--image-size", "32", "--seed-size", "32", "--pool-size", "4", "--batch-size", "2", "--reseed-every", "2",
-    "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
-]  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def trained(textures_dir, tmp_path_factory) -> Path:
-    """A real nca-train output folder (checkpoint.pt, its pool, export/), 2 iterations at 32 px."""
-    out = tmp_path_factory.mktemp("trained") / "run"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(sys, "argv", ["nca-train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--out-dir", str(out)])
-        train_cli.main()
-    return out
 
 
 def mutated_checkpoint(trained: Path, tmp_path: Path, change) -> Path:

@@ -9,19 +9,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nca_lab.cli import evaluate as eval_cli
 from nca_lab.cli import export as export_cli
-from nca_lab.cli import train as train_cli
 from nca_lab.output_lock import LOCK_NAME
-
-TRAIN_FLAGS = [
-    "--iterations", "2", "--image-size", "32", "--seed-size", "32", "--pool-size", "4", "--batch-size", "2", "--reseed-every", "2",
-    "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
-]  # fmt: skip
+from conftest import TINY_EVAL
 
 EDGY = ["", " ", "0", "-1", "1e309", "nan", "inf", "-inf", "1.5", "abc", "--", "-", "1e-300", "99999999999", "/", "\x00", "é", "2"]
 junk = st.one_of(st.sampled_from(EDGY), st.text(max_size=8))
@@ -33,7 +27,6 @@ EVAL_FLAGS = {
     "--batch-cells": ["4096"], "--field-impl": ["auto", "gpu"],
 }  # fmt: skip
 EXPORT_FLAGS = {"--noise-level": ["0.1", "1.0"], "--solver": ["euler", "rk4", "rk9"], "--laplacian-split": ["noise-nca", "bad"], "--texture": ["x.jpg"]}
-BASE_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 
 
 def argument_vectors(flags: dict[str, list[str]]) -> st.SearchStrategy[list[str]]:
@@ -41,15 +34,6 @@ def argument_vectors(flags: dict[str, list[str]]) -> st.SearchStrategy[list[str]
     pair = st.sampled_from(sorted(flags)).flatmap(lambda f: st.one_of(st.sampled_from(flags[f]), junk).map(lambda v: [f, v]))
     lone = st.one_of(st.sampled_from(sorted(flags)), junk).map(lambda t: [t])
     return st.lists(st.one_of(pair, pair, lone), max_size=5).map(lambda parts: [t for p in parts for t in p])
-
-
-@pytest.fixture(scope="module")
-def trained(textures_dir, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("fuzz-trained") / "run"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(sys, "argv", ["nca-train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--out-dir", str(out)])
-        train_cli.main()
-    return out
 
 
 def run_in_process(main, argv: list[str], capsys) -> tuple[int, str]:
@@ -82,7 +66,7 @@ FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthChe
 @given(extra=argument_vectors(EVAL_FLAGS))
 def test_nca_eval_runs_or_refuses_in_one_line(trained, textures_dir, tmp_path_factory, capsys, extra):
     out = tmp_path_factory.mktemp("fuzz-eval") / "out"
-    argv = [str(trained / "export"), *BASE_EVAL, "--textures-dir", str(textures_dir), "--out", str(out), *extra]
+    argv = [str(trained / "export"), *TINY_EVAL, "--textures-dir", str(textures_dir), "--out", str(out), *extra]
     code, err = run_in_process(eval_cli.main, argv, capsys)
     assert_ran_or_refused(code, err, out, argv)
 

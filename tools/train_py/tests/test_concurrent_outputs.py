@@ -16,13 +16,9 @@ from pathlib import Path
 import pytest
 
 from nca_lab.output_lock import LOCK_NAME, OutputBusyError, exclusive_output
+from conftest import TINY_EVAL
 
 PKG = Path(__file__).resolve().parents[1]
-TRAIN_FLAGS = [
-    "--iterations", "2", "--image-size", "32", "--seed-size", "32", "--pool-size", "4", "--batch-size", "2", "--reseed-every", "2",
-    "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
-]  # fmt: skip
-TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 
 
 def command(*args: str) -> list[str]:
@@ -31,13 +27,6 @@ def command(*args: str) -> list[str]:
 
 def env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(PKG), "OMP_NUM_THREADS": "1"}
-
-
-@pytest.fixture(scope="module")
-def trained(textures_dir, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("concurrent") / "run"
-    subprocess.run(command("train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--out-dir", str(out)), env=env(), check=True, capture_output=True)
-    return out
 
 
 def test_three_evaluations_into_one_folder_one_runs_two_refuse_naming_it(trained, textures_dir, tmp_path):

@@ -17,14 +17,14 @@ from nca_lab.cli import evaluate as eval_cli
 from nca_lab.cli import export as export_cli
 from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
+from conftest import TINY_EVAL
 
 # A pool of 16 states at 32 px is 786 kB: 1.2 MB holds the first checkpoint-and-pool pair but not
 # the second pool, which is written before the first goes.
-TRAIN_FLAGS = [
+FILLING_TRAIN_FLAGS = [
     "--iterations", "4", "--image-size", "32", "--seed-size", "32", "--pool-size", "16", "--batch-size", "2", "--reseed-every", "2",
     "--rollout-min", "2", "--rollout-max", "3", "--loss-samples", "64", "--checkpoint-every", "2", "--no-progress",
 ]  # fmt: skip
-TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 
 
 @pytest.fixture
@@ -59,7 +59,7 @@ def leftovers(folder: Path) -> list[str]:
 def test_training_on_a_full_disk_says_so_and_which_checkpoint_is_intact_then_resumes(small_disk, textures_dir, monkeypatch, capsys):
     point, resize = small_disk
     out = point / "run"
-    argv = [textures_dir / "bubbly_0101.jpg", *TRAIN_FLAGS, "--out-dir", out]
+    argv = [textures_dir / "bubbly_0101.jpg", *FILLING_TRAIN_FLAGS, "--out-dir", out]
     err = one_error_line(train_cli.main, argv, monkeypatch, capsys)
     assert "[Errno 28] No space left on device" in err and "saving iteration 4" in err and str(out / "pool-00000004.pt") in err, err
     assert "the checkpoint of iteration 2 is intact: nca-train --resume continues from it" in err, err
@@ -72,11 +72,8 @@ def test_training_on_a_full_disk_says_so_and_which_checkpoint_is_intact_then_res
     assert done["iteration"] == 4 and done["exact_resume"] is True
 
 
-def test_evaluation_and_export_on_a_full_disk_are_one_line(small_disk, textures_dir, tmp_path, monkeypatch, capsys):
-    point, resize = small_disk
-    trained = tmp_path / "trained"
-    monkeypatch.setattr(sys, "argv", ["nca-train", str(textures_dir / "bubbly_0101.jpg"), *TRAIN_FLAGS, "--iterations", "2", "--out-dir", str(trained)])
-    train_cli.main()
+def test_evaluation_and_export_on_a_full_disk_are_one_line(small_disk, trained, textures_dir, monkeypatch, capsys):
+    point, _ = small_disk
     filler = point / "filler"
     subprocess.run(["dd", "if=/dev/zero", f"of={filler}", "bs=1k", "count=2000"], capture_output=True)  # fills the disk (dd stops at its end)
     err = one_error_line(eval_cli.main, [trained / "export", *TINY_EVAL, "--textures-dir", textures_dir, "--out", point / "eval"], monkeypatch, capsys)
