@@ -98,13 +98,10 @@ export function enqueue(app: DemoApp, fn: () => Promise<void> | void): Promise<v
       if (!(e instanceof DeviceLostError)) reportError(app, e);
     }
   };
-  app.pending++;
-  app.chain = app.chain
-    .then(() => (app.player && !app.player.destroyed ? app.player.run(guarded) : guarded()))
-    .finally(() => {
-      app.pending--;
-    });
-  return app.chain;
+  return chain(app, () => {
+    const player = livePlayer(app);
+    return player ? player.run(guarded) : guarded();
+  });
 }
 
 /**
@@ -113,14 +110,28 @@ export function enqueue(app: DemoApp, fn: () => Promise<void> | void): Promise<v
  * wait for itself.
  */
 export function withPlayer(app: DemoApp, op: (player: Player<HTMLCanvasElement>) => Promise<void>): Promise<void> {
+  return chain(app, async () => {
+    const player = livePlayer(app);
+    if (!player) return;
+    try {
+      await op(player);
+    } catch (e) {
+      reportError(app, e);
+    }
+  });
+}
+
+/** Appends `work` to the page's queue, counted in app.pending while it waits or runs. */
+function chain(app: DemoApp, work: () => Promise<void>): Promise<void> {
   app.pending++;
-  app.chain = app.chain
-    .then(() => (app.player && !app.player.destroyed ? op(app.player) : undefined))
-    .catch((e: unknown) => reportError(app, e))
-    .finally(() => {
-      app.pending--;
-    });
+  app.chain = app.chain.then(work).finally(() => {
+    app.pending--;
+  });
   return app.chain;
+}
+
+function livePlayer(app: DemoApp): Player<HTMLCanvasElement> | undefined {
+  return app.player && !app.player.destroyed ? app.player : undefined;
 }
 
 /** The panel's steps since its seed, across a recovery that restored a read-back state. */
