@@ -6,7 +6,7 @@ import { chooseBackend, sharedDeviceLeases } from '../../src/host/backend.js';
 import { startEngine } from '../../src/host/factory.js';
 import { Player } from '../../src/host/player.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { describeGpu, getGpu, releaseGpu } from './helpers/gpu.js';
+import { describeGpu, getGpu, releaseGpu, withFallbackFlag } from './helpers/gpu.js';
 
 // An engine that cannot start is an EngineStartError with the platform's error as its
 // cause, and backend 'auto' then starts the other engine and says why (src/host/factory.ts).
@@ -23,25 +23,6 @@ const gpuHandle = await getGpu();
 afterAll(async () => {
   await releaseGpu();
 });
-
-/** A GPU object whose adapters say they are software fallbacks (as SwiftShader in Chromium does), so 'auto' prefers the CPU engine. */
-function fallbackGpu(dawn: GPU): GPU {
-  const requestAdapter = async (options?: GPURequestAdapterOptions): Promise<GPUAdapter | null> => {
-    const adapter = await dawn.requestAdapter(options);
-    if (!adapter) return null;
-    return new Proxy(adapter, {
-      get(target, key) {
-        if (key === 'info') {
-          const { vendor, architecture, device, description } = target.info;
-          return { vendor, architecture, device, description, isFallbackAdapter: true };
-        }
-        const v = Reflect.get(target, key, target);
-        return typeof v === 'function' ? v.bind(target) : v;
-      },
-    });
-  };
-  return { requestAdapter, getPreferredCanvasFormat: () => 'rgba8unorm' } as unknown as GPU;
-}
 
 const noAdapterGpu = { requestAdapter: () => Promise.resolve(null), getPreferredCanvasFormat: () => 'rgba8unorm' } as unknown as GPU;
 
@@ -67,7 +48,7 @@ describeGpu("'auto' falls through to the other engine (Dawn)", gpuHandle, () => 
   it('on a software adapter it prefers the CPU engine; when that cannot start, WebGPU runs and the reason says why', async () => {
     const dawn = gpuHandle?.gpu;
     if (!dawn) throw new Error('no GPU object');
-    const gpu = fallbackGpu(dawn);
+    const gpu = withFallbackFlag(dawn, true);
     expect((await chooseBackend('auto', gpu)).backend).toBe('cpu');
     const healthy = await startEngine({ model: golden.model, onnx: golden.onnx }, { ...settings, gpu });
     expect(healthy.engine).toBeInstanceOf(CpuEngine);

@@ -6,7 +6,7 @@ import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { chooseBackend, sharedDeviceLeases } from '../../src/host/backend.js';
 import { createEngine } from '../../src/host/factory.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withFallbackFlag, withValidation } from './helpers/gpu.js';
 
 const golden = loadGolden();
 const size = { width: 32, height: 32, seed: 1 };
@@ -44,22 +44,6 @@ describe('capability boundary', () => {
 
 describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
   /** Dawn's GPU object with its (SwiftShader, fallback) adapter presented as a hardware one. */
-  function hardwareGpu(gpu: GPU): GPU {
-    const requestAdapter = async (options?: GPURequestAdapterOptions): Promise<GPUAdapter | null> => {
-      const adapter = await gpu.requestAdapter(options);
-      if (!adapter) return null;
-      const info = { vendor: 'test', architecture: 'hardware', device: '', description: 'fallback flag cleared', isFallbackAdapter: false };
-      return new Proxy(adapter, {
-        get: (target, key) => {
-          if (key === 'info') return info;
-          const v: unknown = Reflect.get(target, key, target);
-          return typeof v === 'function' ? v.bind(target) : v;
-        },
-      });
-    };
-    return { requestAdapter, getPreferredCanvasFormat: () => gpu.getPreferredCanvasFormat(), wgslLanguageFeatures: gpu.wgslLanguageFeatures } as GPU;
-  }
-
   it("'auto' means the CPU engine on a fallback adapter and WebGPU on a hardware one; 'webgpu' forces WebGPU", async () => {
     const dawn = gpuHandle?.gpu;
     if (!dawn) throw new Error('no GPU object');
@@ -71,7 +55,7 @@ describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
     const forced = await createEngine(loaded, { ...size, gpu: dawn, backend: 'webgpu' });
     expect(forced).toBeInstanceOf(GpuEngine);
     forced.destroy();
-    const hardware = hardwareGpu(dawn);
+    const hardware = withFallbackFlag(dawn, false);
     expect(await chooseBackend('auto', hardware)).toMatchObject({ backend: 'webgpu' });
     const e = await createEngine(loaded, { ...size, gpu: hardware });
     expect(e).toBeInstanceOf(GpuEngine);
@@ -81,7 +65,7 @@ describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
   it('engines of the factory share one device and give it back on destroy(); the last one destroys it', async () => {
     const dawn = gpuHandle?.gpu;
     if (!dawn) throw new Error('no GPU object');
-    const gpu = hardwareGpu(dawn);
+    const gpu = withFallbackFlag(dawn, false);
     const loaded = { model: golden.model, onnx: golden.onnx };
     const a = (await createEngine(loaded, { ...size, gpu })) as GpuEngine;
     const b = (await createEngine(loaded, { ...size, gpu, backend: 'webgpu' })) as GpuEngine;
@@ -114,7 +98,7 @@ describeGpu('WebGPU engine lifecycle (Dawn)', gpuHandle, () => {
   it('an engine that fails to build gives its lease back', async () => {
     const dawn = gpuHandle?.gpu;
     if (!dawn) throw new Error('no GPU object');
-    const gpu = hardwareGpu(dawn);
+    const gpu = withFallbackFlag(dawn, false);
     await expect(createEngine({ model: golden.model }, { ...size, gpu, dt: -1 })).rejects.toBeInstanceOf(EngineConfigError);
     expect(sharedDeviceLeases(gpu)).toBe(0);
   });

@@ -131,3 +131,23 @@ export function countBuffers(device: GPUDevice): { live: () => number; created: 
   };
   return { live: () => live, created: () => created, kSizes };
 }
+
+/**
+ * `gpu` whose adapters report `isFallbackAdapter` as given (a test adapter info), so a test
+ * sees 'auto' decide for a software or a hardware adapter whatever this machine has.
+ */
+export function withFallbackFlag(gpu: GPU, isFallbackAdapter: boolean): GPU {
+  const requestAdapter = async (options?: GPURequestAdapterOptions): Promise<GPUAdapter | null> => {
+    const adapter = await gpu.requestAdapter(options);
+    if (!adapter) return null;
+    const info = { vendor: 'test', architecture: isFallbackAdapter ? 'software' : 'hardware', device: '', description: 'fallback flag set by the test', isFallbackAdapter };
+    return new Proxy(adapter, {
+      get: (target, key) => {
+        if (key === 'info') return info;
+        const v: unknown = Reflect.get(target, key, target);
+        return typeof v === 'function' ? v.bind(target) : v;
+      },
+    });
+  };
+  return { requestAdapter, getPreferredCanvasFormat: () => gpu.getPreferredCanvasFormat(), wgslLanguageFeatures: gpu.wgslLanguageFeatures } as GPU;
+}
