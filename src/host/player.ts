@@ -123,9 +123,12 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
     this.lanesNow = built;
     this.state = 'running';
     this.lastCheckpoint = performance.now();
-    // Checked four times a period, so a paused lane is read back at most 1.25 periods after its last change.
-    const period = this.options.checkpointMs ?? 3000;
-    this.checkpointTimer = setInterval(() => this.checkpointWhenIdle(), Math.max(100, period / 4));
+    // Only WebGPU lanes are read back (a CPU engine loses no device). Checked four times a
+    // period, so a paused lane is read back at most 1.25 periods after its last change.
+    if (this.choice.backend === 'webgpu') {
+      const period = this.options.checkpointMs ?? 3000;
+      this.checkpointTimer = setInterval(() => this.checkpointWhenIdle(), Math.max(100, period / 4));
+    }
     this.render();
     this.events.emit('ready', { backend: this.choice.backend, reason: this.choice.reason, recovered: false, restoredStep: undefined });
     this.kick();
