@@ -83,6 +83,17 @@ def cached_rows(partial: Path, settings: dict, key: dict, expected_rows: int) ->
 
 
 
+def discard_stale_saves(partial: Path) -> None:
+    """Remove the temporary files a killed evaluation left while saving this model's results
+    (write_atomic's .NAME.PID.tmp). They are never read as results; this only tidies. Only one
+    job evaluates a model at a time (the output folder is locked, and a study's evaluation jobs
+    get disjoint models), so none of them is live."""
+    prefix, suffix = f".{partial.name}.", ".tmp"
+    for p in partial.parent.iterdir():
+        if p.name.startswith(prefix) and p.name.endswith(suffix) and p.name[len(prefix) : -len(suffix)].isdigit():
+            p.unlink(missing_ok=True)
+
+
 def save_rows(partial: Path, settings: dict, key: dict, rows: list[dict]) -> None:
     """A model's finished rows, for cached_rows to read back on a rerun."""
-    write_atomic(partial, json.dumps({"settings": settings, "key": key, "rows": rows}))
+    write_atomic(partial, json.dumps({"settings": settings, "key": key, "rows": rows}), event="eval-partial")

@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from .checkpoint_import import load_any_model
 from .device import resolve_device
-from .eval_cache import cache_key, cache_settings, cached_rows, save_rows
+from .eval_cache import cache_key, cache_settings, cached_rows, discard_stale_saves, save_rows
 from .eval_config import EvalConfig, check_config, eval_points
 from .eval_models import EvalModel, model_label, resolve_target, target_size
 from .eval_results import point_rows, write_results
@@ -57,6 +57,7 @@ def evaluate_models(cfg: EvalConfig) -> list[dict]:
         if cached is not None:
             done[model_path] = cached
         else:
+            discard_stale_saves(partial)
             todo.append(EvalModel(model_path, label, model.eval(), meta, target, partial, key))
     vgg = VGGFeatures().to(device) if todo else None
     points = eval_points(cfg)

@@ -11,12 +11,16 @@ setting that affects them (eval_cache.py).
 from __future__ import annotations
 
 import json
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from .atomic_file import write_atomic
 
 from .checkpoint_format import checkpoint_path
 from .eval_config import EvalConfig
 from .evaluate import evaluate_models
+from .output_lock import exclusive_output
 from .train import train_many
 from .train_config import RESUME_FREE, TrainConfig
 
@@ -32,20 +36,26 @@ class TrainJob:
     cfgs: list[TrainConfig]
 
     def run(self) -> list[str]:
-        """The models' export folders; trains (or resumes) only the unfinished ones."""
-        todo, resume = [], []
-        for cfg in self.cfgs:
-            run_dir = Path(cfg.out_dir)
-            record = run_dir / "inputs.json"
-            if record.exists() and json.loads(record.read_text()) != training_inputs(cfg):
-                raise ValueError(f"{run_dir} holds a model trained with other settings (see its inputs.json); choose another --out or remove it")
-            if not (run_dir / "export" / "model.json").exists():
-                run_dir.mkdir(parents=True, exist_ok=True)
-                record.write_text(json.dumps(training_inputs(cfg), indent=1))
-                todo.append(cfg)
-                resume.append(checkpoint_path(run_dir).exists())
-        if todo:
-            train_many(todo, resume)
+        """The models' export folders; trains (or resumes) only the unfinished ones.
+
+        Each model folder is locked while its job runs: a job rerun elsewhere while the first is
+        still alive (its scheduler went away, not its worker) refuses instead of writing into
+        the same checkpoint. A model is finished once its model.json exists, which the export
+        writes last (model_format.py), so a job killed during the export trains again."""
+        with ExitStack() as locks:
+            todo, resume = [], []
+            for cfg in self.cfgs:
+                run_dir = Path(cfg.out_dir)
+                locks.enter_context(exclusive_output(run_dir, "the model folder"))
+                record = run_dir / "inputs.json"
+                if record.exists() and json.loads(record.read_text()) != training_inputs(cfg):
+                    raise ValueError(f"{run_dir} holds a model trained with other settings (see its inputs.json); choose another --out or remove it")
+                if not (run_dir / "export" / "model.json").exists():
+                    write_atomic(record, json.dumps(training_inputs(cfg), indent=1))
+                    todo.append(cfg)
+                    resume.append(checkpoint_path(run_dir).exists())
+            if todo:
+                train_many(todo, resume)
         return [str(Path(c.out_dir) / "export") for c in self.cfgs]
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from .device import resolve_device
 from .eval_config import EvalConfig, check_config, check_solver_settings
 from .eval_results import read_results, write_results
-from .job_runner import run_jobs
+from .job_runner import CONNECT_TIMEOUT_S, run_jobs
 from .jobs import EvalJob, TrainJob
 from .study_plots import plot_effect_sizes, plot_loss_vs_dt, texture_grid
 from .reference_flow import reference_tables
@@ -84,6 +84,7 @@ class Execution:
     train_group: int = 0  # textures per training job (one batched computation); 0: 1 on the CPU, all of a solver's on CUDA
     eval_chunk: int = 0  # models per evaluation job; 0: all models in one job
     device: str = "auto"  # auto (CUDA when present), cpu or cuda, for training and evaluation
+    connect_timeout: float = CONNECT_TIMEOUT_S  # seconds to reach a scheduler ADDRESS
 
 
 def _chunks(items: list, size: int) -> list[list]:
@@ -113,7 +114,7 @@ def training_jobs(preset: Preset, textures_dir: Path, out: Path, progress: bool,
 def train_all(preset: Preset, textures_dir: Path, out: Path, progress: bool, ex: Execution | None = None) -> list[str]:
     """Train (or reuse) every model; returns their export folders, texture by texture."""
     ex = ex or Execution()
-    exports = [e for group in run_jobs(training_jobs(preset, textures_dir, out, progress, ex), ex.scheduler, ex.workers) for e in group]
+    exports = [e for group in run_jobs(training_jobs(preset, textures_dir, out, progress, ex), ex.scheduler, ex.workers, ex.connect_timeout) for e in group]
     by_name = {Path(e).parent.name: e for e in exports}
     return [by_name[f"{tex}-{solver}"] for tex in preset.textures for solver in preset.train_solvers]
 
@@ -122,7 +123,7 @@ def evaluate_all(ecfg: EvalConfig, ex: Execution) -> list[dict]:
     """Evaluation jobs over chunks of models (each one batched evaluation); results.json and
     results.csv of all rows in ecfg.out."""
     jobs = [EvalJob(replace(ecfg, models=chunk, device=ex.device)) for chunk in _chunks(list(ecfg.models), ex.eval_chunk)]
-    rows = [row for part in run_jobs(jobs, ex.scheduler, ex.workers) for row in part]
+    rows = [row for part in run_jobs(jobs, ex.scheduler, ex.workers, ex.connect_timeout) for row in part]
     write_results(rows, Path(ecfg.out))
     return rows
 

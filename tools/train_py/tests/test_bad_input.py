@@ -293,4 +293,6 @@ def test_quality_and_study_inputs(trained, tmp_path, textures_dir, monkeypatch, 
     (tmp_path / "bad.csv").write_text(f"{header}\nm,t,euler,1.0,euler,1.0,zero,7,10,False,,1.0,1.0\n")
     assert "line 2" in cli_error(study_cli.main, ["--from-eval", tmp_path / "bad.csv", "--out", tmp_path / "s"], monkeypatch, capsys)
     assert "--workers" in cli_error(study_cli.main, ["--models", trained / "export", "--workers", "0", "--out", tmp_path / "s"], monkeypatch, capsys)
+    for seconds in ("0", "nan", "1e9"):
+        assert "--scheduler-timeout must be between" in cli_error(study_cli.main, ["--scheduler-timeout", seconds, "--out", tmp_path / "s"], monkeypatch, capsys)
     assert not (tmp_path / "q").exists() and not (tmp_path / "s").exists()

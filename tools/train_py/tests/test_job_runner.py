@@ -1,6 +1,7 @@
-"""The study's job grid through one job runner (job_runner.py, jobs.py): local worker processes and a
-Dask LocalCluster give identical results; jobs are idempotent and keyed by their inputs;
-nca-study --models makes the tables from any set of models."""
+"""The study's job grid through one job runner (job_runner.py, jobs.py): jobs are idempotent and
+keyed by their inputs; nca-study --models makes the tables from any set of models. (That local
+worker processes and a Dask LocalCluster give identical results, killed workers or not:
+test_worker_faults.py.)"""
 
 import json
 import subprocess
@@ -16,16 +17,7 @@ from nca_lab.eval_config import EvalConfig
 from nca_lab.evaluate import evaluate
 from nca_lab.job_runner import run_jobs
 from nca_lab.jobs import TrainJob
-from nca_lab.study import PRESETS, Execution, run_study
-
-
-def test_smoke_study_on_a_dask_local_cluster_equals_local_processes(textures_dir, tmp_path, monkeypatch):
-    # One thread per worker process on both paths, so both compute with the same kernels.
-    monkeypatch.setenv("NCA_LAB_THREADS", "1")
-    local = run_study("smoke", textures_dir, tmp_path / "local", progress=False, ex=Execution(workers=2, train_group=1))
-    dask = run_study("smoke", textures_dir, tmp_path / "dask", progress=False, ex=Execution(scheduler="local", workers=2, train_group=1))
-    assert local["rows"] == dask["rows"]
-    assert (tmp_path / "local/tables.md").read_text() == (tmp_path / "dask/tables.md").read_text()
+from nca_lab.study import PRESETS
 
 
 def test_training_job_reuses_finished_models_and_refuses_other_inputs(textures_dir, tmp_path):

@@ -12,6 +12,8 @@ import typing
 from pathlib import Path
 from typing import Callable
 
+from ..job_runner import JobRunnerError
+
 _FIELD_COMMENT = re.compile(r"^\s+(\w+):[^#]*#\s*(.+)$")
 
 
@@ -90,7 +92,7 @@ def run_cli(main: Callable[[], None]) -> None:
     """Run a command; expected failures (bad input) print one line and exit 2, not a traceback."""
     try:
         main()
-    except (ValueError, OSError, FloatingPointError) as e:  # OSError: files missing, unwritable, a full disk
+    except (ValueError, OSError, FloatingPointError, JobRunnerError) as e:  # OSError: files missing, unwritable, a full disk
         print(f"error: {_one_line(e)}", file=sys.stderr)
         sys.exit(2)
     except MemoryError:

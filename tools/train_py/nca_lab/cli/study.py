@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..device import DEVICES
 from ..eval_config import check_solver_settings
+from ..job_runner import CONNECT_TIMEOUT_S
 from ..output_lock import exclusive_output
 from ..study import PRESETS, Execution, run_study, study_models, tables_from_results
 from .common import Parser, check_output_dir, run_cli
@@ -45,6 +46,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--dt-max", type=float, default=None, help="adaptive test solvers: the largest step (default: 10)")
     p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda (default: auto)")
     p.add_argument("--scheduler", default=None, help="run the jobs on Dask: 'local' (a LocalCluster) or a scheduler address (tcp://host:8786)")
+    p.add_argument("--scheduler-timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="SECONDS",
+                   help=f"with --scheduler ADDRESS: how long to try to reach it (default: {CONNECT_TIMEOUT_S:g})")
     p.add_argument("--workers", type=int, default=1, help="local worker processes, or LocalCluster workers (default: 1)")
     p.add_argument("--train-group", type=int, default=0, help="textures per training job, trained as one batch (default 0: 1 on the CPU, all of a solver's on CUDA)")
     p.add_argument("--eval-chunk", type=int, default=0, help="models per evaluation job (default 0: all in one)")
@@ -56,8 +59,10 @@ def _main() -> None:
     args = parser().parse_args()
     if args.workers < 1 or args.train_group < 0 or args.eval_chunk < 0:
         raise ValueError("--workers must be at least 1, --train-group and --eval-chunk at least 0")
+    if not 0 < args.scheduler_timeout <= 3600:
+        raise ValueError(f"--scheduler-timeout must be between 0 and 3600 seconds, got {args.scheduler_timeout:g}")
     out = check_output_dir(args.out or f"runs/study-{args.preset}", "--out")
-    ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device)
+    ex = Execution(args.scheduler, args.workers, args.train_group, args.eval_chunk, args.device, args.scheduler_timeout)
     template = PRESETS[args.preset].eval
     solver_flags = {
         "solvers": tuple(args.test_solvers) if args.test_solvers else None, "rtol": args.rtol, "atol": args.atol, "dt_min": args.dt_min, "dt_max": args.dt_max,
