@@ -57,4 +57,12 @@ for w in "${!lists[@]}"; do
 done
 status=0
 for pid in "${pids[@]}"; do wait "$pid" || status=1; done
-exit $status
+((status == 0)) || exit 1
+# The gate: every zoo model must grow its texture (nca-quality --strict exits 1 naming the ones
+# that fail; RESEEDED above says what was done about one). Not for seed replicates: the study
+# takes every seed as it falls (docs/results/README.md, "Pre-registration").
+if [[ -z $SEEDS ]]; then
+  models=()
+  for t in $TEXTURES; do for s in euler heun rk4; do models+=("public/models/$t-$s-${SIZE}px"); done; done
+  NCA_LAB_THREADS=$WORKERS tools/train_py/.venv/bin/nca-quality "${models[@]}" --strict --no-progress --out "training/zoo/quality-${SIZE}px"
+fi

@@ -1,22 +1,29 @@
 import { expect, type Page, test } from '@playwright/test';
 import { addWidgets, captureErrors, MODEL_URL, openDemo } from './helpers.js';
+import type { SoakReport } from './pages/engine-soak.js';
 
-// Soak in the browser: the demo's model switched 200 times, and a page of 16 running widgets
-// added and removed ten times. What must come back exactly is asserted: the page's live GPU
+// Soak in the browser: the demo's model switched 200 times, a page of 16 running widgets added
+// and removed ten times, 16 widgets through ten minutes of page time, and each engine created
+// and destroyed 500 times. What must come back exactly is asserted: the page's live GPU
 // buffers (every GPUDevice.createBuffer counted, minus every destroy). The JS heap is printed
 // for the notes, not asserted.
 
-/** Counts the page's live GPU buffers from before any script runs. */
+/** Counts the page's live GPU buffers and the read-back (MAP_READ) buffers ever made, and keeps a way to its JS heap, from before any script runs. */
 async function countGpuBuffers(page: Page): Promise<void> {
   await page.addInitScript(() => {
-    const w = window as unknown as { liveGpuBuffers: number };
+    const w = window as unknown as { liveGpuBuffers: number; readBackBuffers: number; heapBytes: () => number | undefined };
     w.liveGpuBuffers = 0;
+    w.readBackBuffers = 0;
+    // The page's own performance object: a fake clock replaces window.performance, which has no heap figure.
+    const perf = performance as Performance & { memory?: { usedJSHeapSize: number } };
+    w.heapBytes = () => perf.memory?.usedJSHeapSize;
     const proto = (globalThis as { GPUDevice?: { prototype: GPUDevice } }).GPUDevice?.prototype;
     if (!proto) return;
     const create = proto.createBuffer;
     proto.createBuffer = function (this: GPUDevice, desc: GPUBufferDescriptor): GPUBuffer {
       const buffer = create.call(this, desc);
       w.liveGpuBuffers++;
+      if (desc.usage & GPUBufferUsage.MAP_READ) w.readBackBuffers++;
       let destroyed = false;
       const destroy = buffer.destroy.bind(buffer);
       buffer.destroy = (): undefined => {
@@ -30,10 +37,11 @@ async function countGpuBuffers(page: Page): Promise<void> {
 }
 
 const liveBuffers = (page: Page): Promise<number> => page.evaluate(() => (window as unknown as { liveGpuBuffers: number }).liveGpuBuffers);
+const readBacks = (page: Page): Promise<number> => page.evaluate(() => (window as unknown as { readBackBuffers: number }).readBackBuffers);
 const heapMiB = (page: Page): Promise<string> =>
   page.evaluate(() => {
-    const m = (performance as Performance & { memory?: { usedJSHeapSize: number } }).memory;
-    return m ? (m.usedJSHeapSize / 2 ** 20).toFixed(1) : 'n/a';
+    const bytes = (window as unknown as { heapBytes: () => number | undefined }).heapBytes();
+    return bytes === undefined ? 'n/a' : (bytes / 2 ** 20).toFixed(1);
   });
 
 test('demo: the model switched 200 times on WebGPU leaves the buffers of one model, no more', async ({ page }) => {
@@ -91,3 +99,96 @@ test('16 running widgets added and removed 10 times on one page: every GPU buffe
   console.log(`widget soak, JS heap MiB after removing 16 widgets: ${heap.join('; ')}`);
   expect(errors).toEqual([]);
 });
+
+// Ten minutes in the life of a page of 16 widgets, on Playwright's fake clock: it runs a second
+// at a time, with a short real pause after each so that the GPU work of the frames it started
+// can finish (SwiftShader steps in real time, and the loop never starts a frame while one is in
+// flight). So every timer fires as in ten minutes (the frame loop, the read-back every 3 s of
+// stepping, its idle timer), while the steps are what this machine manages meanwhile.
+test('16 widgets through ten minutes of page time (a fake clock): the live GPU buffers stay those of 16 engines', async ({ page }) => {
+  test.setTimeout(600_000);
+  const errors = captureErrors(page);
+  await countGpuBuffers(page);
+  await page.clock.install();
+  const attrs = { src: MODEL_URL, size: '32', backend: 'webgpu', 'steps-per-frame': '4' };
+  await addWidgets(
+    page,
+    Array.from({ length: 16 }, (_, i) => ({ ...attrs, seed: String(i) })),
+  );
+  for (let i = 0; i < 16; i++) await expect(page.locator(`#w${i}`)).toHaveAttribute('state', 'running', { timeout: 60_000 });
+  const steps = (): Promise<number[]> => page.evaluate(() => [...document.querySelectorAll('noise-nca')].map((el) => (el as HTMLElement & { steps: number }).steps));
+  const second = async (): Promise<void> => {
+    await page.clock.runFor(1000);
+    await page.waitForTimeout(50);
+  };
+  await expect
+    .poll(
+      async () => {
+        await second();
+        return Math.min(...(await steps()));
+      },
+      { timeout: 120_000 },
+    )
+    .toBeGreaterThan(0);
+  // With the clock stopped no frame starts, so once the frames and read-backs in flight end the count holds still.
+  const settled = async (): Promise<number> => {
+    const seen: number[] = [];
+    for (let tries = 0; tries < 60; tries++) {
+      seen.push(await liveBuffers(page));
+      const [a, b, c] = seen.slice(-3);
+      if (c !== undefined && a === b && b === c) return c; // the same for 2 s
+      await page.waitForTimeout(1000);
+    }
+    throw new Error('the live GPU buffers never held still');
+  };
+  const engines = await settled();
+  const firstSteps = await steps();
+  const readBacksBefore = await readBacks(page);
+  const report: string[] = [`start: ${engines} buffers, heap ${await heapMiB(page)} MiB`];
+  const started = Date.now();
+  for (let s = 1; s <= 600; s++) {
+    await second();
+    if (s % 300 === 0) {
+      // A read-back's staging buffer lives only while it maps: settled, the count is the engines' own.
+      expect(await settled()).toBe(engines);
+      const now = await steps();
+      report.push(
+        `${s / 60} min (${((Date.now() - started) / 1000).toFixed(0)} s real): ${engines} buffers, heap ${await heapMiB(page)} MiB, steps ${Math.min(...now)}-${Math.max(...now)}, read-backs ${(await readBacks(page)) - readBacksBefore}`,
+      );
+    }
+  }
+  const last = await steps();
+  expect(last.every((n, i) => n > (firstSteps[i] ?? n))).toBe(true);
+  expect(await readBacks(page)).toBeGreaterThan(readBacksBefore + 16);
+  for (let i = 0; i < 16; i++) await expect(page.locator(`#w${i}`)).toHaveAttribute('state', 'running');
+  console.log(`16 widgets, ten minutes of page time: ${report.join('; ')}`);
+  expect(errors).toEqual([]);
+});
+
+// Each engine created, stepped, read and destroyed in a page, as tests/ts/soak.test.ts does in
+// Node (NCA_SOAK_CYCLES, default 500).
+const CYCLES = Number(process.env['NCA_SOAK_CYCLES'] ?? 500);
+
+for (const backend of ['cpu', 'webgpu'] as const) {
+  test(`the ${backend} engine created, stepped, read and destroyed ${CYCLES} times in a page leaves nothing alive`, async ({ page }) => {
+    test.setTimeout(900_000);
+    const errors = captureErrors(page);
+    await page.goto('/tests/e2e/pages/engine-soak.html');
+    await page.waitForFunction(() => (window as unknown as { engineSoakReady?: boolean }).engineSoakReady === true);
+    const report = await page.evaluate(
+      ([b, url, n]) => (window as unknown as { engineSoak: Record<string, (u: string, c: number) => Promise<SoakReport>> }).engineSoak[b]?.(url, n),
+      [backend, MODEL_URL, CYCLES] as const,
+    );
+    if (!report) throw new Error(`no ${backend} soak on the page`);
+    console.log(
+      `${backend} engine soak in Chromium, ${CYCLES} cycles in ${report.seconds.toFixed(1)} s: live ${backend === 'cpu' ? 'sessions' : 'buffers'} ${report.counts.join(' / ')}, JS heap MiB ${report.heapMiB.join(' / ')} (start / middle / end)`,
+    );
+    // The CPU engine's session of the cycle in flight may still be open at the middle mark.
+    const [start = -1, middle, end] = report.counts;
+    if (backend === 'cpu') expect(middle).toBeLessThanOrEqual(start + 1);
+    else expect(middle).toBe(0);
+    expect(end).toBe(start);
+    if (backend === 'webgpu') expect(report.created).toBeGreaterThan(CYCLES * 10);
+    expect(errors).toEqual([]);
+  });
+}

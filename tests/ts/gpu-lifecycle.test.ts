@@ -5,8 +5,9 @@ import { acquireDevice } from '../../src/gpu/device.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { chooseBackend, sharedDeviceLeases } from '../../src/host/backend.js';
 import { createEngine } from '../../src/host/factory.js';
+import { countBuffers } from './helpers/buffer-count.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withFallbackFlag, withValidation } from './helpers/gpu.js';
+import { describeGpu, getGpu, newDevice, releaseGpu, withFallbackFlag, withValidation } from './helpers/gpu.js';
 
 const golden = loadGolden();
 const size = { width: 32, height: 32, seed: 1 };

@@ -2,8 +2,9 @@ import { afterAll, expect, it } from 'vitest';
 import { EngineConfigError } from '../../src/errors.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
 import { channelQuads } from '../../src/gpu/shader-source.js';
+import { countBuffers } from './helpers/buffer-count.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
+import { describeGpu, getGpu, newDevice, releaseGpu, withValidation } from './helpers/gpu.js';
 
 // The stage-derivative buffer k is sized by the installed solver's stages (grown when a solver
 // with more is installed, never shrunk), not by the most stages of any solver: a grid that fits

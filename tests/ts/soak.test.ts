@@ -2,8 +2,9 @@ import { afterAll, describe, expect, it } from 'vitest';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { liveOrtSessions } from '../../src/cpu/ort-field.js';
 import { GpuEngine } from '../../src/gpu/gpu-engine.js';
+import { countBuffers } from './helpers/buffer-count.js';
 import { loadGolden } from './helpers/fixtures.js';
-import { countBuffers, describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
+import { describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
 
 // Soak: each engine created, stepped, read and destroyed CYCLES times (default 500;
 // NCA_SOAK_CYCLES to change). The counts that must come back exactly are asserted: the

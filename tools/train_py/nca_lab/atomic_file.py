@@ -1,8 +1,11 @@
-"""Files replaced whole or not at all (training checkpoints and pools, results caches, the
-manifest, migrated model files)."""
+"""Files replaced whole or not at all: every file the CLIs write (checkpoints and pools, results
+and their caches, tables, figures, the manifest, model folders), so a kill or a full disk leaves
+the previous file or none, never half of one."""
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 from pathlib import Path
 from typing import BinaryIO, Callable
@@ -41,6 +44,20 @@ def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], e
         raise
     if event:
         events().reached(f"{event}-renamed")
+
+
+def write_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
+    """A CSV of `rows` (a header of `columns`; None is an empty cell), replaced whole."""
+    text = io.StringIO()
+    w = csv.DictWriter(text, fieldnames=columns)
+    w.writeheader()
+    w.writerows(rows)
+    write_atomic(path, text.getvalue())
+
+
+def save_figure(fig, path: Path, dpi: int) -> None:
+    """A matplotlib figure as a PNG, replaced whole."""
+    write_atomic(path, lambda f: fig.savefig(f, dpi=dpi, format="png"))
 
 
 def _os_error_in(e: BaseException) -> OSError | None:

@@ -4,12 +4,11 @@ and results.csv, and read back from either (the committed results under docs/ ke
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
 from pathlib import Path
 
-from .atomic_file import write_atomic
+from .atomic_file import write_atomic, write_csv
 from .eval_config import EvalConfig
 from .eval_models import EvalModel
 from .eval_runners import PointResult
@@ -26,12 +25,7 @@ def write_results(rows: list[dict], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "results.json", json.dumps(rows, indent=0))
     columns = RESULT_COLUMNS + (ADAPTIVE_COLUMNS if any("dt_median" in r for r in rows) else [])
-    text = io.StringIO()
-    w = csv.DictWriter(text, fieldnames=columns)
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: ("" if r.get(k) is None else r[k]) for k in columns})
-    write_atomic(out / "results.csv", text.getvalue())
+    write_csv(out / "results.csv", [{k: r.get(k) for k in columns} for r in rows], columns)
 
 
 # How results.csv's text reads back into results.json's values (an empty cell is None).

@@ -10,6 +10,8 @@ import numpy as np
 import torch
 from PIL import Image, UnidentifiedImageError
 
+from .atomic_file import write_atomic
+
 MIN_SIDE = 16  # below this the deepest VGG layer (1/16 resolution) has no pixels left
 # The largest image read: 4096 x 4096 pixels (64 MB as RGB), checked from the file's header before
 # anything is decoded, so a small file claiming a huge size is refused at no cost.
@@ -60,4 +62,4 @@ def png_bytes(rgb: torch.Tensor) -> bytes:
 def save_rgb(rgb: torch.Tensor, path: str | Path) -> None:
     """Save [3, H, W] (or [1, 3, H, W]) in [0, 1] as a PNG."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_bytes(png_bytes(rgb))
+    write_atomic(Path(path), png_bytes(rgb))

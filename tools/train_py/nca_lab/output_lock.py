@@ -49,10 +49,10 @@ def exclusive_output(folder: str | Path, flag: str) -> Iterator[Path]:
         command = Path(sys.argv[0]).name[:100] or "python"
         started = time.strftime("%Y-%m-%d %H:%M:%S %Z", time.localtime())
         try:
-            info.write_text(json.dumps({"pid": os.getpid(), "started": started, "command": command}))
-        except OSError as e:  # a full disk: say which file
-            raise OSError(e.errno, e.strerror, str(info)) from None
-        try:
+            try:
+                info.write_text(json.dumps({"pid": os.getpid(), "started": started, "command": command}))
+            except OSError as e:  # a full disk: say which file (and leave no empty one: finally)
+                raise OSError(e.errno, e.strerror, str(info)) from None
             yield out
         finally:
             info.unlink(missing_ok=True)  # while still held: the next holder's details are never removed

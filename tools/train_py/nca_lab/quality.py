@@ -36,7 +36,6 @@ grown loss are measured with the same target features.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from .atomic_file import write_atomic, write_csv
 from .checkpoint_import import load_any_model
 from .device import resolve_device
 from .eval_config import DEFAULT_DIVERGENCE_BOUND, MAX_RUNS, MAX_SIZE, MAX_STEPS, EvalConfig
@@ -254,12 +254,8 @@ def _cell(v: object) -> object:
     return "" if v is None or (isinstance(v, float) and math.isnan(v)) else v
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _cell(r[k]) for k in COLUMNS})
+def write_quality_csv(rows: list[dict], path: Path) -> None:
+    write_csv(path, [{k: _cell(r[k]) for k in COLUMNS} for r in rows], COLUMNS)
 
 
 def _fmt(v: object, digits: int = 3) -> str:
@@ -328,7 +324,7 @@ def contact_sheet(rows: list[dict], grown: list[torch.Tensor], targets: list[tor
         colour = (0, 110, 0) if r["verdict"] == "pass" else (180, 0, 0)
         draw.text((x0, y0 + tile + 3), r["model"], fill="black", font=font)
         draw.text((x0, y0 + tile + 17), f"target | grown {_fmt(r['grown_loss'], 2)} (noise {_fmt(r['noise_baseline'], 2)}) {verdict}", fill=colour, font=font)
-    sheet.save(path, optimize=True)
+    write_atomic(path, lambda f: sheet.save(f, format="PNG", optimize=True))
 
 
 def run_quality(cfg: QualityConfig) -> list[dict]:
@@ -337,9 +333,9 @@ def run_quality(cfg: QualityConfig) -> list[dict]:
     rows, grown, targets = check_quality(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, out / "quality.csv")
+    write_quality_csv(rows, out / "quality.csv")
     contact_sheet(rows, grown, targets, out / "contact_sheet.png")
-    (out / "quality.md").write_text(markdown(rows, cfg, time.perf_counter() - start))
+    write_atomic(out / "quality.md", markdown(rows, cfg, time.perf_counter() - start))
     return rows
 
 

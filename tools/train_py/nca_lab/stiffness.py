@@ -31,7 +31,6 @@ and every setting stay the same, so a rerun on a growing zoo computes only the n
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import math
 import warnings
@@ -42,7 +41,7 @@ import numpy as np
 import torch
 from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
-from .atomic_file import write_atomic
+from .atomic_file import save_figure, write_atomic, write_csv
 from .checkpoint_import import load_any_model
 from .eval_cache import weights_digest
 from .eval_models import model_label
@@ -248,7 +247,7 @@ def plot_spectra(rows: list[dict], path: Path, dt: float = 1.0) -> None:
     fig.text(0.5, 0.01, "Dotted: where each region ends on the real axis (Euler and Heun -2, RK4 -2.785). "
              "A mode outside a solver's boundary grows under one step of it.", ha="center", fontsize=8)  # fmt: skip
     fig.tight_layout(rect=(0, 0.09, 1, 1))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
 
 
@@ -265,11 +264,8 @@ def run_stiffness(cfg: StiffnessConfig) -> list[dict]:
     rows = [model_stiffness(p, cfg) for p in cfg.models]
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "stiffness.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=_columns(cfg))
-        w.writeheader()
-        w.writerows(rows)
-    (out / "stiffness.md").write_text(markdown(rows, cfg))
+    write_csv(out / "stiffness.csv", rows, _columns(cfg))
+    write_atomic(out / "stiffness.md", markdown(rows, cfg))
     plot_spectra(rows, out / "stiffness.png")
     if eval_rows is not None:
 

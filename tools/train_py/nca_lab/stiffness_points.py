@@ -14,12 +14,12 @@ stability.format_eigenvalues), so a point within about 1e-3 of |R| = 1 may fall 
 
 from __future__ import annotations
 
-import csv
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
+from .atomic_file import write_atomic, write_csv
 from .stability import amplification, row_eigenvalues
 from .tableaux import get_tableau
 
@@ -134,9 +134,6 @@ def write_points(stiffness_rows: list[dict], eval_rows: list[dict], out: Path) -
     points = point_rows(stiffness_rows, eval_rows)
     if not points:
         raise ValueError("the evaluation results hold no fixed-step point of any of these models; were they evaluated under the same names?")
-    with open(out / "stiffness_points.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows({k: ("" if p[k] is None else p[k]) for k in COLUMNS} for p in points)
-    (out / "stiffness_points.md").write_text(markdown(points))
+    write_csv(out / "stiffness_points.csv", [{k: p[k] for k in COLUMNS} for p in points], COLUMNS)
+    write_atomic(out / "stiffness_points.md", markdown(points))
     return points

@@ -7,12 +7,12 @@ training resumes from its checkpoint), and evaluation reuses finished models' pa
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from .atomic_file import write_atomic, write_csv
 from .device import resolve_device
 from .eval_config import EvalConfig, check_config, check_solver_settings
 from .eval_results import read_results, write_results
@@ -200,12 +200,11 @@ def write_tables(rows: list[dict], out: Path, images_dir: Path | list[Path] | No
                   "`dt max` the extremes of their accepted dts (steps cut to land on a loss sample time left out).\n")
     for name, rows_ in tables.items():
         md.append(f"## {titles[name]}\n\n{to_markdown(rows_)}")
-        with open(out / f"{name}.csv", "w", newline="") as f:
-            if rows_:
-                w = csv.DictWriter(f, fieldnames=list(rows_[0]))
-                w.writeheader()
-                w.writerows(rows_)
-    (out / "tables.md").write_text("\n".join(md))
+        if rows_:
+            write_csv(out / f"{name}.csv", rows_, list(rows_[0]))
+        else:
+            write_atomic(out / f"{name}.csv", "")
+    write_atomic(out / "tables.md", "\n".join(md))
     if points:
         plot_loss_vs_dt(points, ax, out / "loss_vs_dt.png")
         plot_effect_sizes(points, ax, out / "effect_sizes.png")
@@ -235,7 +234,7 @@ def run_study(preset_name: str, textures_dir: Path, out: Path, progress: bool = 
     timings["eval_seconds"] = time.perf_counter() - t1
     tables = write_tables(rows, out, out / "eval" / "images")
     timings["total_seconds"] = time.perf_counter() - t0
-    (out / "timings.json").write_text(json.dumps(timings, indent=2))
+    write_atomic(out / "timings.json", json.dumps(timings, indent=2))
     return {"tables": tables, "rows": rows, "timings": timings}
 
 

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from .atomic_file import save_figure  # noqa: E402
 from .study_primary import PRIMARY, bootstrap_median_ci  # noqa: E402
 from .study_tables import Axes, converged_scores  # noqa: E402
 
@@ -50,7 +51,7 @@ def plot_loss_vs_dt(points: dict, ax: Axes, path: Path) -> None:
             if i == len(ax.train) - 1:
                 panel.set_xlabel("dt")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
 
 
@@ -95,7 +96,7 @@ def plot_effect_sizes(points: dict, ax: Axes, path: Path) -> None:
         panel.invert_yaxis()
     fig.text(0.01, 0.01, "Dots: textures (clipped at +-60%). Bars: median with 95% paired bootstrap CI. Black: the pre-registered primary comparison.", fontsize=7)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
 
 
@@ -130,5 +131,5 @@ def texture_grid(images_dirs: list[Path], models: list[str], solvers: list[str],
             if j == 0:
                 panel.set_ylabel(m, fontsize=6, rotation=0, ha="right", va="center")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)

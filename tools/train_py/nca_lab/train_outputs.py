@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .atomic_file import save_figure, write_atomic
 from .model import NoiseNCA
 from .model_format import export_model_folder
 from .train_config import TrainConfig
@@ -22,7 +23,7 @@ def write_training_outputs(
     plot_loss_curve(losses, texture_losses, out_dir / "loss.png", f"{Path(cfg.image).name}, {cfg.solver}, dt={cfg.dt}")
     meta = training_metadata(cfg, texture_losses, seconds, exact_resume)
     summary = {**meta, "seconds_per_iteration": seconds / max(len(losses), 1)}
-    (out_dir / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    write_atomic(out_dir / "train_summary.json", json.dumps(summary, indent=2))
     if cfg.export:
         export_model_folder(model, out_dir / "export", meta, target)
     return meta
@@ -69,5 +70,5 @@ def plot_loss_curve(losses: list[float], texture_losses: list[float], path: Path
     ax.set_title(title)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)

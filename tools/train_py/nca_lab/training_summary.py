@@ -5,10 +5,10 @@ them is on record."""
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
+from .atomic_file import write_atomic, write_csv
 from .model_format import load_model_file
 
 COLUMNS = ["model", "texture", "solver", "dt", "image_size", "iterations", "final_loss", "seconds", "seconds_per_iteration"]
@@ -82,9 +82,6 @@ def write_training_summary(folders: list[str | Path], out: str | Path) -> list[d
     rows = [training_row(f) for f in folders]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "training.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows({k: "" if r[k] is None else r[k] for k in COLUMNS} for r in rows)
-    (out / "training.md").write_text(markdown(rows))
+    write_csv(out / "training.csv", [{k: r[k] for k in COLUMNS} for r in rows], COLUMNS)
+    write_atomic(out / "training.md", markdown(rows))
     return rows

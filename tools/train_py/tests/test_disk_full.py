@@ -1,4 +1,4 @@
-"""A full disk is one line, not a traceback: nca-train, nca-eval and nca-export with their output on
+"""A full disk is one line, not a traceback: nca-train, nca-eval, nca-export and nca-study with their output on
 a small tmpfs exit 2 with `error: [Errno 28] No space left on device ...` naming the file, training
 also says which checkpoint is intact, nothing half-written is left, and a resume after room is
 made continues from that checkpoint. Needs root to mount the tmpfs (the project's machines run
@@ -15,6 +15,7 @@ import pytest
 
 from nca_lab.cli import evaluate as eval_cli
 from nca_lab.cli import export as export_cli
+from nca_lab.cli import study as study_cli
 from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
 from conftest import TINY_EVAL
@@ -82,3 +83,24 @@ def test_evaluation_and_export_on_a_full_disk_are_one_line(small_disk, trained, 
     assert "[Errno 28] No space left on device" in err and str(point / "model") in err, err
     for folder in (point / "eval", point / "model"):
         assert not folder.exists() or leftovers(folder) == []
+
+
+@pytest.mark.parametrize("filler_kb", [2000, 1180], ids=["full", "20-kB-left"])  # nothing fits; a few tables fit
+def test_a_study_on_a_full_disk_is_one_line_and_leaves_only_whole_files(filler_kb, small_disk, trained, textures_dir, tmp_path, monkeypatch, capsys):
+    point, resize = small_disk
+    eval_cli_argv = [trained / "export", *TINY_EVAL, "--textures-dir", textures_dir, "--out", tmp_path / "eval"]
+    monkeypatch.setattr(sys, "argv", ["nca-eval", *map(str, eval_cli_argv)])
+    eval_cli.main()
+    capsys.readouterr()
+    subprocess.run(["dd", "if=/dev/zero", f"of={point / 'filler'}", "bs=1k", f"count={filler_kb}"], capture_output=True)
+    out = point / "study"
+    err = one_error_line(study_cli.main, ["--from-eval", tmp_path / "eval", "--out", out], monkeypatch, capsys)
+    assert "[Errno 28] No space left on device" in err and str(out) in err, err
+    assert not out.exists() or leftovers(out) == []
+    written = {p.name: p.read_bytes() for p in out.iterdir()} if out.exists() else {}
+    resize("8m")
+    monkeypatch.setattr(sys, "argv", ["nca-study", "--from-eval", str(tmp_path / "eval"), "--out", str(out)])
+    study_cli.main()
+    assert (out / "tables.md").exists() and (out / "loss_vs_dt.png").exists()
+    # What the full disk let through was whole: each file is the one the finished run wrote.
+    assert {name: (out / name).read_bytes() for name in written} == written

@@ -5,14 +5,13 @@ in --out/partial by its weights and the settings, so a rerun computes only what 
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import asdict
 from pathlib import Path
 
 from tqdm import tqdm
 
-from ..atomic_file import write_atomic
+from ..atomic_file import write_atomic, write_csv
 from ..checkpoint_import import load_any_model
 from ..eval_cache import weights_digest
 from ..eval_models import model_label
@@ -58,11 +57,7 @@ def _main() -> None:
             write_atomic(partial, json.dumps(cached))
         texture = Path(meta.get("texture") or label).stem
         rows += [{"model": label, "texture": texture, "train_solver": meta.get("solver"), **r} for r in cached["rows"]]
-    with open(out / "trajectories.csv.tmp", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=TRAJECTORY_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
-    (out / "trajectories.csv.tmp").replace(out / "trajectories.csv")
+    write_csv(out / "trajectories.csv", rows, TRAJECTORY_COLUMNS)
     print(f"{len(args.models)} models, {len(args.settings)} settings against {args.reference.label}: {out / 'trajectories.csv'}")
 
 
