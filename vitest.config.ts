@@ -8,6 +8,9 @@ export default defineConfig({
     // already uses every core; running files in parallel only adds contention.
     fileParallelism: false,
     testTimeout: 120_000,
+    // global.gc: the soak's memory figures are taken after a collection, and the leak tests
+    // check that a destroyed engine is garbage.
+    execArgv: ['--expose-gc'],
     hookTimeout: 60_000,
   },
 });

@@ -79,6 +79,13 @@ export class GpuBackend implements EngineBackend {
   private current = 0;
   private lost: DeviceLostError | undefined;
   private destroyed = false;
+  /**
+   * device.lost settles only when the device goes, so a handler on it holds whatever it names for
+   * the device's whole life. On a shared or external device, which outlives many engines, it
+   * reaches this backend only through here, and destroy() empties it: a destroyed engine is
+   * then garbage (it was not, each one kept about 17 kB of JS heap on a long-lived device).
+   */
+  private readonly lostWatch: { backend: GpuBackend | undefined };
   private readonly contexts = new WeakMap<object, { context: GPUCanvasContext; format: GPUTextureFormat }>();
   private readonly onError = (e: Event): void => {
     const err = (e as GPUUncapturedErrorEvent).error;
@@ -118,11 +125,15 @@ export class GpuBackend implements EngineBackend {
     this.renderer = new RenderKernel(ctx, model.channels);
     this.errorNorm = new ErrorNormKernel(ctx, this.k.stride, model.channels * this.width * this.height);
     device.addEventListener('uncapturederror', this.onError);
-    void device.lost.then((info) => {
-      if (this.destroyed && this.owner !== 'external') return;
-      this.lost = new DeviceLostError(info.reason, info.message);
-      this.hooks.devicelost({ reason: info.reason, message: info.message });
-    });
+    const watch: { backend: GpuBackend | undefined } = { backend: this };
+    this.lostWatch = watch;
+    void device.lost.then((info) => watch.backend?.deviceLost(info));
+  }
+
+  /** A loss while the engine lives (after destroy() nothing is reported, whoever's device it was). */
+  private deviceLost(info: GPUDeviceLostInfo): void {
+    this.lost = new DeviceLostError(info.reason, info.message);
+    this.hooks.devicelost({ reason: info.reason, message: info.message });
   }
 
   /**
@@ -300,6 +311,7 @@ export class GpuBackend implements EngineBackend {
   destroy(_idle: Promise<unknown>): void {
     if (this.destroyed) return;
     this.destroyed = true;
+    this.lostWatch.backend = undefined;
     this.device.removeEventListener('uncapturederror', this.onError);
     this.res.destroyAll();
     if (this.owner === 'owned') this.device.destroy();

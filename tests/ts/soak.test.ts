@@ -11,6 +11,8 @@ import { describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
 // device's live buffers (counted on the device itself) and onnxruntime-web's open sessions.
 // Memory is only printed (process RSS and JS heap at the start, the middle and the end),
 // since the allocator keeps what it freed; the figures go to the notes, not into assertions.
+// What is asserted instead is exact: a destroyed engine is garbage (a WeakRef to it is cleared
+// by a full collection).
 
 const CYCLES = Number(process.env['NCA_SOAK_CYCLES'] ?? 500);
 const golden = loadGolden();
@@ -87,4 +89,46 @@ describeGpu('soak: the WebGPU engine (Dawn)', gpuHandle, () => {
       device.destroy();
     }
   }, 900_000);
+});
+
+/** Whether `make`'s object becomes garbage once the caller drops it (after a few full collections). */
+async function collectable(make: () => Promise<object>): Promise<boolean> {
+  const gc = (globalThis as { gc?: () => void }).gc;
+  if (!gc) throw new Error('no global.gc: run node with --expose-gc (vitest.config.ts does)');
+  const ref = new WeakRef(await make());
+  for (let i = 0; i < 10 && ref.deref() !== undefined; i++) {
+    await new Promise((r) => setTimeout(r, 10));
+    gc();
+  }
+  return ref.deref() === undefined;
+}
+
+describe('a destroyed engine is garbage', () => {
+  it('the CPU engine', async () => {
+    const made = collectable(async () => {
+      const e = await CpuEngine.create(golden.model, golden.onnx, grid);
+      await e.step(1);
+      e.destroy();
+      return e;
+    });
+    expect(await made).toBe(true);
+  });
+});
+
+describeGpu('a destroyed WebGPU engine is garbage (Dawn)', gpuHandle, () => {
+  it('on a device that lives on: nothing the device keeps (device.lost, its listeners) holds the engine', async () => {
+    const device = await newDevice('nca collectable engine device');
+    try {
+      const made = collectable(async () => {
+        const e = await GpuEngine.create(golden.model, { ...grid, device });
+        await e.step(1);
+        await e.readState();
+        e.destroy();
+        return e;
+      });
+      expect(await made).toBe(true);
+    } finally {
+      device.destroy();
+    }
+  });
 });
