@@ -8,11 +8,19 @@ import type { SoakReport } from './pages/engine-soak.js';
 // buffers (every GPUDevice.createBuffer counted, minus every destroy). The JS heap is printed
 // for the notes, not asserted.
 
-/** Counts the page's live GPU buffers and the read-back (MAP_READ) buffers ever made, and keeps a way to its JS heap, from before any script runs. */
+// The label of a state read-back's staging buffer (src/gpu/gpu-backend.ts, readPacked): it lives
+// only while its read-back maps, so a count taken mid-read-back holds one per read-back in flight.
+const READ_STAGING = 'nca readState staging';
+
+/**
+ * Counts the page's live GPU buffers, apart those of read-backs in flight, and the read-backs
+ * ever made, and keeps a way to its JS heap, from before any script runs.
+ */
 async function countGpuBuffers(page: Page): Promise<void> {
-  await page.addInitScript(() => {
-    const w = window as unknown as { liveGpuBuffers: number; readBackBuffers: number; heapBytes: () => number | undefined };
+  await page.addInitScript((staging: string) => {
+    const w = window as unknown as { liveGpuBuffers: number; liveStaging: number; readBackBuffers: number; heapBytes: () => number | undefined };
     w.liveGpuBuffers = 0;
+    w.liveStaging = 0;
     w.readBackBuffers = 0;
     // The page's own performance object: a fake clock replaces window.performance, which has no heap figure.
     const perf = performance as Performance & { memory?: { usedJSHeapSize: number } };
@@ -22,21 +30,34 @@ async function countGpuBuffers(page: Page): Promise<void> {
     const create = proto.createBuffer;
     proto.createBuffer = function (this: GPUDevice, desc: GPUBufferDescriptor): GPUBuffer {
       const buffer = create.call(this, desc);
+      const isStaging = desc.label === staging;
       w.liveGpuBuffers++;
-      if (desc.usage & GPUBufferUsage.MAP_READ) w.readBackBuffers++;
+      if (isStaging) {
+        w.liveStaging++;
+        w.readBackBuffers++;
+      }
       let destroyed = false;
       const destroy = buffer.destroy.bind(buffer);
       buffer.destroy = (): undefined => {
-        if (!destroyed) w.liveGpuBuffers--;
+        if (!destroyed) {
+          w.liveGpuBuffers--;
+          if (isStaging) w.liveStaging--;
+        }
         destroyed = true;
         return destroy();
       };
       return buffer;
     };
-  });
+  }, READ_STAGING);
 }
 
 const liveBuffers = (page: Page): Promise<number> => page.evaluate(() => (window as unknown as { liveGpuBuffers: number }).liveGpuBuffers);
+/** Live buffers but those of read-backs in flight, and those of read-backs in flight. */
+const liveSplit = (page: Page): Promise<{ own: number; staging: number }> =>
+  page.evaluate(() => {
+    const w = window as unknown as { liveGpuBuffers: number; liveStaging: number };
+    return { own: w.liveGpuBuffers - w.liveStaging, staging: w.liveStaging };
+  });
 const readBacks = (page: Page): Promise<number> => page.evaluate(() => (window as unknown as { readBackBuffers: number }).readBackBuffers);
 const heapMiB = (page: Page): Promise<string> =>
   page.evaluate(() => {
@@ -130,18 +151,7 @@ test('16 widgets through ten minutes of page time (a fake clock): the live GPU b
       { timeout: 120_000 },
     )
     .toBeGreaterThan(0);
-  // With the clock stopped no frame starts, so once the frames and read-backs in flight end the count holds still.
-  const settled = async (): Promise<number> => {
-    const seen: number[] = [];
-    for (let tries = 0; tries < 60; tries++) {
-      seen.push(await liveBuffers(page));
-      const [a, b, c] = seen.slice(-3);
-      if (c !== undefined && a === b && b === c) return c; // the same for 2 s
-      await page.waitForTimeout(1000);
-    }
-    throw new Error('the live GPU buffers never held still');
-  };
-  const engines = await settled();
+  const { own: engines } = await liveSplit(page);
   const firstSteps = await steps();
   const readBacksBefore = await readBacks(page);
   const report: string[] = [`start: ${engines} buffers, heap ${await heapMiB(page)} MiB`];
@@ -149,11 +159,13 @@ test('16 widgets through ten minutes of page time (a fake clock): the live GPU b
   for (let s = 1; s <= 600; s++) {
     await second();
     if (s % 300 === 0) {
-      // A read-back's staging buffer lives only while it maps: settled, the count is the engines' own.
-      expect(await settled()).toBe(engines);
+      // The engines' own buffers exactly; besides them at most one read-back in flight per widget.
+      const live = await liveSplit(page);
+      expect(live.own).toBe(engines);
+      expect(live.staging).toBeLessThanOrEqual(16);
       const now = await steps();
       report.push(
-        `${s / 60} min (${((Date.now() - started) / 1000).toFixed(0)} s real): ${engines} buffers, heap ${await heapMiB(page)} MiB, steps ${Math.min(...now)}-${Math.max(...now)}, read-backs ${(await readBacks(page)) - readBacksBefore}`,
+        `${s / 60} min (${((Date.now() - started) / 1000).toFixed(0)} s real): ${live.own} buffers (+${live.staging} read-backs in flight), heap ${await heapMiB(page)} MiB, steps ${Math.min(...now)}-${Math.max(...now)}, read-backs ${(await readBacks(page)) - readBacksBefore}`,
       );
     }
   }
