@@ -84,12 +84,18 @@ test('missing and empty manifests show a clear message', async ({ page }) => {
 test('a server that stalls: the manifest and a model give up at the 30 s deadline, the page says which URL', async ({ page }) => {
   // The requests are taken and never answered; a fake clock runs the deadline's 30 s at once.
   await page.clock.install();
-  await page.route((url) => url.pathname.endsWith('/stalled-manifest.json'), () => undefined);
+  await page.route(
+    (url) => url.pathname.endsWith('/stalled-manifest.json'),
+    () => undefined,
+  );
   await page.goto('/index.html?manifest=/tests/e2e/fixtures/stalled-manifest.json');
   await page.clock.runFor(31_000);
   await expect(page.locator('body')).toHaveAttribute('data-ready', 'error');
   await expect(page.locator('#status')).toContainText('stalled-manifest.json: not received within 30 s (the request was aborted)');
-  await page.route((url) => url.pathname === MODEL_URL, () => undefined);
+  await page.route(
+    (url) => url.pathname === MODEL_URL,
+    () => undefined,
+  );
   await page.goto(demoUrl({ model: MODEL, backend: 'cpu', size: 32 }));
   await expect(page.locator('#status')).not.toContainText('not received', { timeout: 5000 });
   await page.clock.runFor(31_000);

@@ -3,6 +3,7 @@ import { describe, expect, it } from 'vitest';
 import { DEFAULT_STATE, DT_MAX, DT_MIN, GRID_SIZES, parseStateReport, ROTATION_RANGE, SPACING_RANGE, serializeState, ZOOMS } from '../../apps/demo/url-state.js';
 import { DT_RANGE, FETCH_TIMEOUT_RANGE, parseAttributes, RTOL_RANGE, SIZE_RANGE, WIDGET_ATTRIBUTES } from '../../apps/widget/attributes.js';
 import { ALIGNMENTS, BACKEND_PREFERENCES, ENGINE_SOLVERS, MAX_ROTATION_DEGREES } from '../../src/index.js';
+import { inputString } from './helpers/input-strings.js';
 
 // Property-based tests of the two input grammars a stranger controls: the demo's query string
 // (apps/demo/url-state.ts) and the widget's attributes (apps/widget/attributes.ts). Any string
@@ -12,13 +13,7 @@ import { ALIGNMENTS, BACKEND_PREFERENCES, ENGINE_SOLVERS, MAX_ROTATION_DEGREES }
 
 const RUNS = { numRuns: 300 };
 
-/** Strings that hit the grammars' edges: numbers in and out of range, blanks, names, junk. */
-const value = fc.oneof(
-  fc.string(),
-  fc.constantFrom('', ' ', '0', '1', '-1', '1e309', 'NaN', 'Infinity', '0x10', '1.5', '64', '65', '4294967296', 'rgb', 'auto', 'cpu', 'webgpu', 'rk4', 'dopri5', 'polar'),
-  fc.double().map(String),
-  fc.integer({ min: -10, max: 300 }).map(String),
-);
+const value = inputString;
 
 const URL_KEYS = [
   'manifest',
