@@ -29,7 +29,12 @@ export default defineConfig({
   outputDir: 'tests/e2e/.results',
   use: { baseURL, viewport: { width: 1280, height: 900 }, deviceScaleFactor: 1, acceptDownloads: true },
   projects: [
-    { name: 'webgpu', testIgnore: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS, ...SWIFTSHADER_WEBGPU_FLAGS] } } },
+    // window.gc (--expose-gc): the soak's heap figures are taken after a collection, and it checks that a destroyed engine is garbage.
+    {
+      name: 'webgpu',
+      testIgnore: /no-webgpu\.spec\.ts/,
+      use: { launchOptions: { executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS, ...SWIFTSHADER_WEBGPU_FLAGS, '--js-flags=--expose-gc'] } },
+    },
     // Launched without --enable-unsafe-webgpu: the CPU fallback.
     { name: 'no-webgpu', testMatch: /no-webgpu\.spec\.ts/, use: { launchOptions: { executablePath: CHROMIUM_PATH, args: [...COMMON_FLAGS] } } },
   ],

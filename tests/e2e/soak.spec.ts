@@ -193,7 +193,7 @@ for (const backend of ['cpu', 'webgpu'] as const) {
     );
     if (!report) throw new Error(`no ${backend} soak on the page`);
     console.log(
-      `${backend} engine soak in Chromium, ${CYCLES} cycles in ${report.seconds.toFixed(1)} s: live ${backend === 'cpu' ? 'sessions' : 'buffers'} ${report.counts.join(' / ')}, JS heap MiB ${report.heapMiB.join(' / ')} (start / middle / end)`,
+      `${backend} engine soak in Chromium, ${CYCLES} cycles in ${report.seconds.toFixed(1)} s: live ${backend === 'cpu' ? 'sessions' : 'buffers'} ${report.counts.join(' / ')}, JS heap MiB after gc ${report.heapMiB.join(' / ')} (start / middle / end)`,
     );
     // The CPU engine's session of the cycle in flight may still be open at the middle mark.
     const [start = -1, middle, end] = report.counts;
@@ -201,6 +201,7 @@ for (const backend of ['cpu', 'webgpu'] as const) {
     else expect(middle).toBe(0);
     expect(end).toBe(start);
     if (backend === 'webgpu') expect(report.created).toBeGreaterThan(CYCLES * 10);
+    expect(report.collected, 'a destroyed engine is garbage').toBe(true);
     expect(errors).toEqual([]);
   });
 }

@@ -6,20 +6,49 @@ import { countBuffers } from '../../ts/helpers/buffer-count.js';
 // destroyed `cycles` times in this page, as tests/ts/soak.test.ts does in Node. It hands back
 // the count that must come back exactly (the device's live buffers, counted on the device
 // itself; onnxruntime-web's open sessions) at the start, the middle and the end, with the JS
-// heap at the same instants for the notes.
+// heap after a collection at the same instants for the notes, and whether the last engine
+// destroyed became garbage.
 
 export interface SoakReport {
   readonly seconds: number;
   readonly counts: number[];
   readonly heapMiB: string[];
   readonly created: number;
+  /** Whether an engine destroyed and dropped after the cycles was garbage after a few collections. */
+  readonly collected: boolean;
+}
+
+/** Chromium's window.gc (--js-flags=--expose-gc, playwright.config.ts). */
+function gc(): void {
+  const collect = (globalThis as { gc?: () => void }).gc;
+  if (!collect) throw new Error('no window.gc: launch Chromium with --js-flags=--expose-gc');
+  collect();
 }
 
 const grid = { width: 16, height: 16, seed: 1 } as const;
 
 function heapMiB(): string {
+  gc();
   const m = (performance as Performance & { memory?: { usedJSHeapSize: number } }).memory;
   return m ? (m.usedJSHeapSize / 2 ** 20).toFixed(1) : 'n/a';
+}
+
+/**
+ * One more cycle, in a function of its own (a suspended async function keeps its locals, so the
+ * loop's last engine would stay reachable from soak's frame), then whether its engine is garbage.
+ */
+async function collectable(make: (i: number) => Promise<NcaEngine>): Promise<boolean> {
+  const ref = await (async () => {
+    const engine = await make(0);
+    await engine.step(1);
+    engine.destroy();
+    return new WeakRef(engine);
+  })();
+  for (let i = 0; i < 10 && ref.deref() !== undefined; i++) {
+    await new Promise((r) => setTimeout(r, 10));
+    gc();
+  }
+  return ref.deref() === undefined;
 }
 
 async function soak(cycles: number, make: (i: number) => Promise<NcaEngine>, count: () => number): Promise<Omit<SoakReport, 'created'>> {
@@ -41,7 +70,8 @@ async function soak(cycles: number, make: (i: number) => Promise<NcaEngine>, cou
   }
   await new Promise((r) => setTimeout(r, 50));
   mark();
-  return { seconds: (performance.now() - t0) / 1000, counts, heapMiB: heap };
+  const seconds = (performance.now() - t0) / 1000;
+  return { seconds, counts, heapMiB: heap, collected: await collectable(make) };
 }
 
 async function cpu(modelUrl: string, cycles: number): Promise<SoakReport> {
