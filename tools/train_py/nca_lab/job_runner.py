@@ -80,13 +80,13 @@ def _run_local_pool(jobs: Sequence[Job[R]], workers: int) -> list[R]:
                     pool.shutdown(cancel_futures=True)
                     raise error
             if not broken:
-                continue  # wait() returned early only on an error; every future is done here
+                continue  # no worker died and no job failed: every job finished
             finished_since = len(results) - (len(jobs) - len(todo))
             deaths = 0 if finished_since else deaths + 1
             if deaths >= MAX_WORKER_DEATHS:
                 raise JobRunnerError(f"a worker process died {deaths} times in a row with no job finishing (killed, or out of memory?); {RERUN}")
             left = len(jobs) - len(results)
-            print(f"nca-lab: a worker process died; restarting the workers for the {left} unfinished job(s), which resume from their checkpoints", file=sys.stderr, flush=True)
+            print(f"nca-lab: a worker process died; restarting the workers for the {left} unfinished job(s), which resume from what they saved", file=sys.stderr, flush=True)
     return [results[i] for i in range(len(jobs))]
 
 

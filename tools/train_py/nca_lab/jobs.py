@@ -16,7 +16,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from .atomic_file import write_atomic
-
 from .checkpoint_format import checkpoint_path
 from .eval_config import EvalConfig
 from .evaluate import evaluate_models
