@@ -27,7 +27,7 @@ bin=tools/train_py/.venv/bin
 cache=training/zoo/study-cache
 replicated="banded_0037 cracked_0085 dotted_0201"
 export NCA_LAB_THREADS=1
-protocol=(--textures-dir ../shared/textures --horizon 1000 --window 300 --runs 4 --size 64 --seed 7 --no-progress)
+protocol=(--textures-dir data/textures --horizon 1000 --window 300 --runs 4 --size 64 --seed 7 --no-progress)
 
 TEXTURES=$replicated SEEDS="1 2" scripts/train-zoo.sh
 
@@ -40,10 +40,10 @@ mapfile -t seed0 < <(for t in $replicated; do for s in euler heun rk4; do echo "
 worker_a() {
   "$bin/nca-eval" "${replicates[@]}" --out $cache/eval-replicates --solvers euler heun rk4 --dts 1.0 0.5 0.1 "${protocol[@]}"
   # 2 runs: a 128 px grid holds 4x the cells of a 64 px one, so 2 runs average as many cells as 8 there.
-  "$bin/nca-eval" "${seed0[@]}" --out $cache/eval-128 --solvers euler heun rk4 --dts 1.0 0.1 --textures-dir ../shared/textures \
+  "$bin/nca-eval" "${seed0[@]}" --out $cache/eval-128 --solvers euler heun rk4 --dts 1.0 0.1 --textures-dir data/textures \
     --horizon 1000 --window 300 --runs 2 --size 128 --seed 7 --no-progress
   "$bin/nca-quality" public/models/{banded_0037,cracked_0085,dotted_0201}-euler-128px --size 128 --runs 2 --seed 7 --no-progress \
-    --textures-dir ../shared/textures --out docs/results/zoo-128/quality
+    --textures-dir data/textures --out docs/results/zoo-128/quality
 }
 
 worker_b() {

@@ -44,10 +44,10 @@ if ((${#models[@]} == 0)); then
   exit 1
 fi
 echo "study-zoo: $((${#models[@]} / 3)) textures"
-"$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EVAL_DIR" \
+"$bin/nca-eval" "${models[@]}" --textures-dir data/textures --out "$EVAL_DIR" \
   --solvers euler heun rk4 --dts 1.0 0.5 0.1 --horizon 1000 --window 300 --runs "$RUNS" \
   --size "$GRID" --seed 7 --no-progress
-"$bin/nca-eval" "${models[@]}" --textures-dir ../shared/textures --out "$EXACT_DIR" \
+"$bin/nca-eval" "${models[@]}" --textures-dir data/textures --out "$EXACT_DIR" \
   --solvers dopri5 --rtol 1e-3 --atol 1e-6 --horizon 1000 --window 300 --runs "$RUNS" \
   --size "$GRID" --seed 7 --no-progress
 # What scripts/study-queue.sh has finished: the seed replicates' evaluation (the primary

@@ -4,10 +4,6 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
-if [ ! -d ../shared/textures ]; then
-  echo "error: ../shared/textures (the benchmark textures) must sit beside this checkout" >&2
-  exit 2
-fi
 scripts/setup-python.sh
 echo "== Python tests (tools/train_py)"
 tools/train_py/.venv/bin/python -m pytest tools/train_py/tests -q -p no:cacheprovider

@@ -3,7 +3,7 @@
 # in EXPORT_DIR/manifest.json. Resumable: rerun after a stop; exported models are skipped.
 # Used by train-bundled.sh and train-zoo.sh, which set the variables below.
 #
-#   MODELS       "texture:solver[:seed] ..." (texture = file stem in ../shared/textures; seed:
+#   MODELS       "texture:solver[:seed] ..." (texture = file stem in data/textures; seed:
 #                given, it is nca-train's --seed (else nca-train's default); a model given one keeps its id but
 #                trains in TRAIN_DIR/<id>-seed<seed>, so a retrain never resumes the first run)
 #   SEED_IN_ID   1: a seeded model's id is <id>-seed<seed> (a replicate beside the seed-0 model, not
@@ -44,11 +44,11 @@ for spec in $MODELS; do
   resume=()
   [[ -f $dir/checkpoint.pt ]] && resume=(--resume)
   # shellcheck disable=SC2086  # milestones is two numbers
-  "$bin/nca-train" "../shared/textures/$texture.jpg" --solver "$solver" --iterations "$iterations" \
+  "$bin/nca-train" "data/textures/$texture.jpg" --solver "$solver" --iterations "$iterations" \
     --image-size "$size" --seed-size "$size" "${noise[@]}" \
     --lr-milestones $milestones "${seed_flag[@]}" --checkpoint-every 25 --out-dir "$dir" --no-progress "${resume[@]}"
   # flock: parallel workers (train-zoo.sh) share manifest.json, which nca-export rewrites.
   mkdir -p "$export_dir"
-  flock "$export_dir/.manifest.lock" "$bin/nca-export" "$dir/export" --out "$export_dir/$id" --textures-dir ../shared/textures \
+  flock "$export_dir/.manifest.lock" "$bin/nca-export" "$dir/export" --out "$export_dir/$id" --textures-dir data/textures \
     --manifest "$export_dir/manifest.json"
 done

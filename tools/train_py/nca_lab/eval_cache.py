@@ -21,13 +21,16 @@ from .tableaux import is_adaptive
 
 
 ADAPTIVE_SETTINGS = ("rtol", "atol", "dt_min", "dt_max")
+# Where the targets are, not what they are: the key holds each target's SHA-256. Caches saved
+# before it was left out still carry it, and match without it.
+LOCATION_SETTINGS = ("textures_dir",)
 
 
 def cache_settings(cfg: EvalConfig, device: torch.device) -> dict:
     """Every setting that can change a result (the batching and the field's implementation cannot).
     The adaptive solvers' settings count only where an adaptive solver is evaluated, so the cached
     results of fixed-step evaluations stay valid."""
-    skip = ("models", "out", "progress", "batch_cells", "field_impl", "device")
+    skip = ("models", "out", "progress", "batch_cells", "field_impl", "device", *LOCATION_SETTINGS)
     if not any(is_adaptive(s) for s in cfg.solvers):
         skip += ADAPTIVE_SETTINGS
     return {**{k: v for k, v in asdict(cfg).items() if k not in skip}, "device": device.type}
@@ -71,7 +74,8 @@ def cached_rows(partial: Path, settings: dict, key: dict, expected_rows: int) ->
         return None
     try:
         saved = json.loads(partial.read_text())
-        same = saved["settings"] == settings and saved.get("key") == key
+        where_free = {k: v for k, v in saved["settings"].items() if k not in LOCATION_SETTINGS}
+        same = where_free == settings and saved.get("key") == key
         rows = saved["rows"]
         if same and not (isinstance(rows, list) and len(rows) == expected_rows and all(isinstance(r, dict) and set(RESULT_COLUMNS) <= set(r) for r in rows)):
             raise ValueError(f"it holds {len(rows) if isinstance(rows, list) else 'no'} result rows, not {expected_rows}")

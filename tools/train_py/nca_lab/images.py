@@ -51,6 +51,17 @@ def load_target(path: str | Path, max_size: int = 128) -> torch.Tensor:
     return torch.from_numpy(arr).permute(2, 0, 1).unsqueeze(0).contiguous()
 
 
+def same_image_file(a: str | Path, b: str | Path) -> bool:
+    """The same path, or two files with the same bytes: a texture moved (say, into the
+    repository's data/textures) is the same target, so a resume or a study's job reuses its run."""
+    if Path(a) == Path(b):
+        return True
+    try:
+        return Path(a).read_bytes() == Path(b).read_bytes()
+    except OSError:
+        return False
+
+
 def png_bytes(rgb: torch.Tensor) -> bytes:
     """[3, H, W] (or [1, 3, H, W]) in [0, 1] as PNG bytes (the exporter checks their size before writing)."""
     arr = rgb.detach().reshape(3, *rgb.shape[-2:]).clamp(0, 1).permute(1, 2, 0).cpu().numpy()

@@ -19,6 +19,7 @@ from .atomic_file import write_atomic
 from .checkpoint_format import checkpoint_path
 from .eval_config import EvalConfig
 from .evaluate import evaluate_models
+from .images import same_image_file
 from .output_lock import exclusive_output
 from .train import train_many
 from .train_config import RESUME_FREE, TrainConfig
@@ -26,6 +27,13 @@ from .train_config import RESUME_FREE, TrainConfig
 
 def training_inputs(cfg: TrainConfig) -> dict:
     return json.loads(json.dumps({k: v for k, v in asdict(cfg).items() if k not in RESUME_FREE}))
+
+
+def _same_inputs(recorded: dict, wanted: dict) -> bool:
+    """The inputs a model folder records against a job's; its texture may have moved (same bytes)."""
+    if isinstance(recorded, dict) and "image" in recorded and same_image_file(recorded["image"], wanted["image"]):
+        recorded = {**recorded, "image": wanted["image"]}
+    return recorded == wanted
 
 
 @dataclass
@@ -47,7 +55,7 @@ class TrainJob:
                 run_dir = Path(cfg.out_dir)
                 locks.enter_context(exclusive_output(run_dir, "the model folder"))
                 record = run_dir / "inputs.json"
-                if record.exists() and json.loads(record.read_text()) != training_inputs(cfg):
+                if record.exists() and not _same_inputs(json.loads(record.read_text()), training_inputs(cfg)):
                     raise ValueError(f"{run_dir} holds a model trained with other settings (see its inputs.json); choose another --out or remove it")
                 if not (run_dir / "export" / "model.json").exists():
                     write_atomic(record, json.dumps(training_inputs(cfg), indent=1))

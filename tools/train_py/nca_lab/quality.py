@@ -64,7 +64,7 @@ from .vgg import VGGFeatures
 class QualityConfig:
     models: list[str] = field(default_factory=list)  # model folders, model.json files or checkpoints
     manifest: str | None = None  # a manifest.json: all its models are checked too (after the ones given)
-    textures_dir: str = "../shared/textures"  # where the target images named in the models' metadata are
+    textures_dir: str = "data/textures"  # where the target images named in the models' metadata are
     out: str = "docs/results/quality"  # quality.csv, quality.md and contact_sheet.png go here
     horizon: float = 1000.0  # time units grown from the seed (steps = horizon / dt)
     window: float | None = None  # the grown loss averages the last `window` time units (default min(300, horizon))

@@ -18,7 +18,7 @@ import torch
 
 from .checkpoint_format import LEGACY_POOL, checkpoint_path, is_pool_name, pool_path, read_pool, read_training_checkpoint, remove_leftovers, save_checkpoint
 from .checkpoint_import import load_weights
-from .images import load_target
+from .images import load_target, same_image_file
 from .loss import TextureLoss
 from .model import NCAConfig, NoiseNCA
 from .run_events import events
@@ -80,6 +80,8 @@ class ModelRun:
         state = load_checkpoint(ckpt, device)  # weights only: a checkpoint's code never runs
         saved = read_training_checkpoint(state, ckpt)
         free = RESUME_FREE | {"out_dir": ""}  # a run folder may be moved or copied, and resumed there
+        if same_image_file(saved.image, cfg.image):
+            free = free | {"image": ""}  # so may its texture, if its bytes are the same
         if asdict(saved) | free != asdict(cfg) | free:
             changed = sorted(k for k, v in asdict(saved).items() if k not in free and asdict(cfg)[k] != v)
             raise ValueError(

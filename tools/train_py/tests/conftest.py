@@ -8,7 +8,7 @@ import torch
 from nca_lab.threads import configure_threads
 
 REPO = Path(__file__).resolve().parents[3]
-TEXTURES = REPO.parent / "shared" / "textures"
+TEXTURES = REPO / "data" / "textures"
 
 configure_threads()
 
@@ -37,7 +37,7 @@ def trained(textures_dir, tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def textures_dir() -> Path:
-    assert TEXTURES.is_dir(), f"{TEXTURES} missing: ../shared/textures must sit beside the checkout"
+    assert TEXTURES.is_dir(), f"{TEXTURES} missing: the benchmark textures are part of the repository"
     return TEXTURES
 
 

@@ -4,6 +4,7 @@ worker processes and a Dask LocalCluster give identical results, killed workers 
 test_worker_faults.py.)"""
 
 import json
+import shutil
 import subprocess
 import sys
 from dataclasses import replace
@@ -56,6 +57,29 @@ def test_evaluation_cache_is_keyed_by_weights_and_survives_a_corrupt_partial(tex
         again = evaluate(_eval_cfg(textures_dir, tmp_path, [other]))
     assert again == second
     assert json.loads(partial.read_text())["rows"] == second
+
+
+def test_evaluation_cache_follows_moved_textures_by_their_content(textures_dir, tmp_path):
+    from nca_lab.model_format import export_model_folder
+
+    meta = {"source": "test", "texture": "bubbly_0101.jpg", "solver": "euler", "dt": 1.0}
+    path = str(export_model_folder(active_model(seed=1), tmp_path / "a" / "model", meta).parent)
+    first = evaluate(_eval_cfg(textures_dir, tmp_path, [path]))
+    partial = tmp_path / "eval/partial/model.json"
+    saved = json.loads(partial.read_text())
+    assert "textures_dir" not in saved["settings"], "where the targets are is not what they are"
+    # A cache from before carries textures_dir, and holds all the same.
+    saved["settings"]["textures_dir"] = "../elsewhere/textures"
+    partial.write_text(json.dumps(saved))
+    stamp = partial.stat().st_mtime_ns
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    shutil.copy(textures_dir / "bubbly_0101.jpg", moved)
+    assert evaluate(_eval_cfg(moved, tmp_path, [path])) == first
+    assert partial.stat().st_mtime_ns == stamp, "read back, not evaluated again"
+    # Another image under the same name is another target: evaluated again.
+    shutil.copy(textures_dir / "dotted_0201.jpg", moved / "bubbly_0101.jpg")
+    assert evaluate(_eval_cfg(moved, tmp_path, [path]))[0]["score"] != first[0]["score"]
 
 
 def test_study_models_groups_imports_by_their_file_names(textures_dir, tmp_path):

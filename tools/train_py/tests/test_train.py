@@ -1,7 +1,9 @@
 import json
+import shutil
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 import torch
@@ -62,6 +64,20 @@ def test_resume_refuses_a_different_configuration(textures_dir, tmp_path):
     train(cfg)
     with pytest.raises(ValueError, match="different configuration"):
         train(replace(cfg, iterations=4, solver="rk4"), resume=True)
+
+
+def test_resume_follows_a_moved_texture_by_its_bytes(textures_dir, tmp_path):
+    cfg = tiny(textures_dir, tmp_path, iterations=2, export=False)
+    train(cfg)
+    moved = tmp_path / "elsewhere" / Path(cfg.image).name
+    moved.parent.mkdir()
+    shutil.copy(cfg.image, moved)
+    res = train(replace(cfg, iterations=3, image=str(moved)), resume=True)  # the same image, moved
+    assert len(res.losses) == 3
+    other = tmp_path / "other.jpg"
+    shutil.copy(textures_dir / "dotted_0201.jpg", other)
+    with pytest.raises(ValueError, match=r"different configuration \(image\)"):
+        train(replace(cfg, iterations=4, image=str(other)), resume=True)
 
 
 def test_resume_without_checkpoint(textures_dir, tmp_path):

@@ -46,7 +46,7 @@ def _main() -> None:
     p.add_argument("--size", type=int, default=48)
     p.add_argument("--runs", type=int, default=1)
     p.add_argument("--horizon", type=float, default=1000.0)
-    p.add_argument("--textures-dir", default="../shared/textures")
+    p.add_argument("--textures-dir", default="data/textures")
     p.add_argument("--device", choices=DEVICES, default="auto")
     args = p.parse_args()
     if args.count < 1 or args.runs < 1 or args.size < 16 or not (args.horizon > 0 and math.isfinite(args.horizon)):

@@ -77,7 +77,7 @@ def _main() -> None:
     p.add_argument("--models", type=int, nargs="+", default=[1], help="K values: models trained together (e.g. 1 4 20)")
     p.add_argument("--iterations", type=int, default=3, help="timed iterations per cell (median)")
     p.add_argument("--rollout", type=int, default=20, help="steps per rollout")
-    p.add_argument("--image", default="../shared/textures/bubbly_0101.jpg")
+    p.add_argument("--image", default="data/textures/bubbly_0101.jpg")
     p.add_argument("--device", choices=DEVICES, default="auto", help="auto (CUDA when present), cpu or cuda")
     p.add_argument("--impls", nargs="+", choices=["fast", "autograd"], default=None, help="field implementations to time (default: the device's choice)")
     p.add_argument("--tf32", action="store_true", help="TF32 tensor cores on CUDA")

@@ -21,7 +21,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder, e.g. public/models/bubbly_0101-rk4")
     p.add_argument("--noise-level", type=float, default=None, help="seed noise level; overrides a Noise-NCA file's own, required where it has none")
     p.add_argument("--texture", default=None, help="target image: its thumbnail is bundled, its name recorded")
-    p.add_argument("--textures-dir", default="../shared/textures", help="where to find the texture named in the metadata")
+    p.add_argument("--textures-dir", default="data/textures", help="where to find the texture named in the metadata")
     p.add_argument(
         "--laplacian-split",
         choices=LAPLACIAN_SPLITS,

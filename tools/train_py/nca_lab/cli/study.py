@@ -24,7 +24,7 @@ from .common import Parser, check_output_dir, run_cli
 def parser() -> argparse.ArgumentParser:
     p = Parser(prog="nca-study", description=__doc__)
     p.add_argument("--preset", choices=sorted(PRESETS), default="quick", help="scale of the study (default: quick); with --models, its evaluation settings")
-    p.add_argument("--textures-dir", default="../shared/textures", help="folder of the texture images")
+    p.add_argument("--textures-dir", default="data/textures", help="folder of the texture images")
     p.add_argument("--out", default=None, help="output folder (default: runs/study-PRESET)")
     p.add_argument("--from-eval", nargs="+", default=None, metavar="EVAL_OUT",
                    help="skip training and evaluation: make the tables from these nca-eval outputs (merged, e.g. fixed-step and exact-flow runs)")
