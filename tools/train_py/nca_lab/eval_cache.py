@@ -85,8 +85,6 @@ def cached_rows(partial: Path, settings: dict, key: dict, expected_rows: int) ->
     return rows if same else None
 
 
-
-
 def discard_stale_saves(partial: Path) -> None:
     """Remove the temporary files a killed evaluation left while saving this model's results
     (write_atomic's .NAME.PID.tmp). They are never read as results; this only tidies. Only one
