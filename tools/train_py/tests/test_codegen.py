@@ -15,7 +15,9 @@ from conftest import REPO
 
 def test_every_generated_file_is_current():
     assert stale(REPO) == [], "run python -m nca_lab codegen"
-    assert set(GENERATED) == {"src/solvers/coefficients.generated.ts", "src/model/constants.generated.ts", "shaders/filters.generated.wgsl"}
+    assert set(GENERATED) == {
+        "src/solvers/coefficients.generated.ts", "src/model/constants.generated.ts", "shaders/filters.generated.wgsl", "docs/schemas/model.schema.json", "docs/schemas/manifest.schema.json",
+    }  # fmt: skip
 
 
 def test_the_field_kernel_gets_the_models_sobel_weights():
