@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -32,8 +33,13 @@ def _run(argv: list[str], cwd: Path, env: dict[str, str]) -> str:
 
 
 def test_the_wheel_installs_outside_the_repository_and_its_commands_run(tmp_path):
+    # Built from a copy: setuptools writes build/ and *.egg-info beside the sources it builds,
+    # which must land neither in the repository nor, stale, in a later wheel.
+    source = tmp_path / "source"
+    shutil.copytree(PACKAGE / "nca_lab", source / "nca_lab", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(PACKAGE / "pyproject.toml", source)
     wheels = tmp_path / "wheels"
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--quiet", "-w", str(wheels), str(PACKAGE)], tmp_path, dict(os.environ))
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--quiet", "-w", str(wheels), str(source)], tmp_path, dict(os.environ))
     [wheel] = sorted(wheels.glob("nca_lab-*.whl"))
     assert not any(name.startswith(("tests/", "tools/")) for name in _wheel_files(wheel)), "the wheel ships the package only"
 
