@@ -21,6 +21,19 @@ TRAIN_FLAGS = [
 TINY_EVAL = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--solvers", "euler", "--dts", "1", "--no-progress", "--device", "cpu"]
 
 
+def cli_error(main, argv: list, monkeypatch, capsys) -> str:
+    """Run a command in-process; it must exit 2 with exactly one line on stderr. Returns the line."""
+    import sys
+
+    monkeypatch.setattr(sys, "argv", ["prog", *map(str, argv)])
+    with pytest.raises(SystemExit) as e:
+        main()
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2, err
+    assert len(err.splitlines()) == 1 and err.startswith("error: "), err
+    return err
+
+
 @pytest.fixture(scope="module")
 def trained(textures_dir, tmp_path_factory) -> Path:
     """A real nca-train output folder (checkpoint.pt, its pool, export/), 2 iterations at 32 px."""

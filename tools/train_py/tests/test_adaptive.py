@@ -31,7 +31,7 @@ from nca_lab.study import write_tables
 from nca_lab.study_tables import aggregate, aggregate_exact, axes, convergence_table, exact_flow_table, loss_table, per_texture_table
 from nca_lab.tableaux import EMBEDDED_PAIRS, TABLEAUX, get_tableau
 
-from conftest import REPO, active_model
+from conftest import REPO, active_model, cli_error
 
 PAIRS = list(EMBEDDED_PAIRS)
 # A damped rotation: y' = A y, eigenvalues -0.5 +- 2i, exact solution expm(A t) y0.
@@ -369,16 +369,6 @@ def test_the_result_cache_keys_on_the_tolerances(tmp_path, textures_dir):
 # --- Command lines -----------------------------------------------------------------------------
 
 
-def _cli_error(main, argv: list, monkeypatch, capsys) -> str:
-    monkeypatch.setattr(sys, "argv", ["prog", *map(str, argv)])
-    with pytest.raises(SystemExit) as e:
-        main()
-    err = capsys.readouterr().err.strip()
-    assert e.value.code == 2, err
-    assert len(err.splitlines()) == 1 and err.startswith("error: "), err
-    return err
-
-
 TINY = ["--horizon", "2", "--window", "1", "--loss-every", "1", "--runs", "1", "--size", "16", "--no-progress", "--device", "cpu"]
 BAD_FLAGS = [
     (["--rtol", "nan"], "--rtol must be a positive finite number, got nan"),
@@ -400,25 +390,25 @@ BAD_FLAGS = [
 def test_bad_tolerances_are_refused_before_work(tmp_path, textures_dir, monkeypatch, capsys, flags, match):
     path = _export(tmp_path, active_model(), "m")
     args = [path, *TINY, "--solvers", "dopri5", "--textures-dir", textures_dir, "--out", tmp_path / "eval", *flags]
-    assert match in _cli_error(eval_cli.main, args, monkeypatch, capsys)
+    assert match in cli_error(eval_cli.main, args, monkeypatch, capsys)
     assert not (tmp_path / "eval").exists()
     study = ["--models", path, "--test-solvers", "euler", "bs3", "--textures-dir", textures_dir, "--out", tmp_path / "study", "--no-progress", *flags]
-    assert match in _cli_error(study_cli.main, study, monkeypatch, capsys)
+    assert match in cli_error(study_cli.main, study, monkeypatch, capsys)
     assert not (tmp_path / "study").exists()
     preset = ["--preset", "smoke", "--test-solvers", "dopri5", "--textures-dir", textures_dir, "--out", tmp_path / "study", *flags]
-    assert match in _cli_error(study_cli.main, preset, monkeypatch, capsys), "refused before any training"
+    assert match in cli_error(study_cli.main, preset, monkeypatch, capsys), "refused before any training"
     assert not (tmp_path / "study").exists()
 
 
 def test_other_adaptive_flags_are_checked(tmp_path, textures_dir, monkeypatch, capsys):
     path = _export(tmp_path, active_model(), "m")
     base = [path, *TINY, "--textures-dir", textures_dir, "--out", tmp_path / "eval"]
-    assert "--dt-min must be below --dt-max" in _cli_error(eval_cli.main, [*base, "--solvers", "bs3", "--dt-min", "2", "--dt-max", "1"], monkeypatch, capsys)
-    assert "--dt-max must be a positive finite number" in _cli_error(eval_cli.main, [*base, "--dt-max", "inf"], monkeypatch, capsys)
-    assert "unknown solver 'rk45'; choose one of euler, heun, midpoint, ralston, ssprk3, rk4, bs3, dopri5" in _cli_error(
+    assert "--dt-min must be below --dt-max" in cli_error(eval_cli.main, [*base, "--solvers", "bs3", "--dt-min", "2", "--dt-max", "1"], monkeypatch, capsys)
+    assert "--dt-max must be a positive finite number" in cli_error(eval_cli.main, [*base, "--dt-max", "inf"], monkeypatch, capsys)
+    assert "unknown solver 'rk45'; choose one of euler, heun, midpoint, ralston, ssprk3, rk4, bs3, dopri5" in cli_error(
         eval_cli.main, [*base, "--solvers", "rk45"], monkeypatch, capsys
     )
-    assert "unknown solver 'rk45'" in _cli_error(study_cli.main, ["--models", path, "--test-solvers", "rk45", "--out", tmp_path / "s"], monkeypatch, capsys)
+    assert "unknown solver 'rk45'" in cli_error(study_cli.main, ["--models", path, "--test-solvers", "rk45", "--out", tmp_path / "s"], monkeypatch, capsys)
     assert not (tmp_path / "eval").exists() and not (tmp_path / "s").exists()
 
 
@@ -426,7 +416,7 @@ def test_a_step_size_below_dt_min_stops_the_evaluation_with_one_line(tmp_path, t
     # dt_min 5: the first steps are far too large for the tolerance, and no retry may go below 5.
     path = _export(tmp_path, active_model(scale=0.5), "fast")
     args = [path, *TINY, "--horizon", "20", "--window", "10", "--solvers", "dopri5", "--dt-min", "5", "--rtol", "1e-6", "--textures-dir", textures_dir, "--out", tmp_path / "eval"]
-    err = _cli_error(eval_cli.main, args, monkeypatch, capsys)
+    err = cli_error(eval_cli.main, args, monkeypatch, capsys)
     assert err.startswith("error: fast: model 0 of the batch, run 0: dopri5: the step size would fall below dt_min = 5 at t = 0"), err
     assert not (tmp_path / "eval/results.json").exists()
 

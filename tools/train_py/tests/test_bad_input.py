@@ -18,20 +18,7 @@ from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
 from nca_lab.train import train
 from nca_lab.train_config import TrainConfig
-from conftest import TINY_EVAL, TRAIN_FLAGS
-
-
-
-def cli_error(main, argv: list[str], monkeypatch, capsys) -> str:
-    """Run a command in-process; it must exit 2 with exactly one line on stderr. Returns the line."""
-    monkeypatch.setattr(sys, "argv", ["prog", *map(str, argv)])
-    with pytest.raises(SystemExit) as e:
-        main()
-    err = capsys.readouterr().err.strip()
-    assert e.value.code == 2, err
-    assert len(err.splitlines()) == 1 and err.startswith("error: "), err
-    return err
-
+from conftest import TINY_EVAL, TRAIN_FLAGS, cli_error
 
 
 def mutated_checkpoint(trained: Path, tmp_path: Path, change) -> Path:

@@ -18,7 +18,7 @@ from nca_lab.cli import export as export_cli
 from nca_lab.cli import study as study_cli
 from nca_lab.cli import train as train_cli
 from nca_lab.safe_load import load_checkpoint
-from conftest import TINY_EVAL
+from conftest import TINY_EVAL, cli_error
 
 # A pool of 16 states at 32 px is 786 kB: 1.2 MB holds the first checkpoint-and-pool pair but not
 # the second pool, which is written before the first goes.
@@ -44,15 +44,6 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(point)], check=False)
 
 
-def one_error_line(main, argv, monkeypatch, capsys) -> str:
-    monkeypatch.setattr(sys, "argv", ["prog", *map(str, argv)])
-    with pytest.raises(SystemExit) as e:
-        main()
-    err = capsys.readouterr().err.strip()
-    assert e.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("error: "), err
-    return err
-
-
 def leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
 
@@ -61,7 +52,7 @@ def test_training_on_a_full_disk_says_so_and_which_checkpoint_is_intact_then_res
     point, resize = small_disk
     out = point / "run"
     argv = [textures_dir / "bubbly_0101.jpg", *FILLING_TRAIN_FLAGS, "--out-dir", out]
-    err = one_error_line(train_cli.main, argv, monkeypatch, capsys)
+    err = cli_error(train_cli.main, argv, monkeypatch, capsys)
     assert "[Errno 28] No space left on device" in err and "saving iteration 4" in err and str(out / "pool-00000004.pt") in err, err
     assert "the checkpoint of iteration 2 is intact: nca-train --resume continues from it" in err, err
     assert leftovers(out) == [] and not (out / "pool-00000004.pt").exists()
@@ -77,9 +68,9 @@ def test_evaluation_and_export_on_a_full_disk_are_one_line(small_disk, trained, 
     point, _ = small_disk
     filler = point / "filler"
     subprocess.run(["dd", "if=/dev/zero", f"of={filler}", "bs=1k", "count=2000"], capture_output=True)  # fills the disk (dd stops at its end)
-    err = one_error_line(eval_cli.main, [trained / "export", *TINY_EVAL, "--textures-dir", textures_dir, "--out", point / "eval"], monkeypatch, capsys)
+    err = cli_error(eval_cli.main, [trained / "export", *TINY_EVAL, "--textures-dir", textures_dir, "--out", point / "eval"], monkeypatch, capsys)
     assert "[Errno 28] No space left on device" in err and str(point / "eval") in err, err
-    err = one_error_line(export_cli.main, [trained / "checkpoint.pt", "--out", point / "model"], monkeypatch, capsys)
+    err = cli_error(export_cli.main, [trained / "checkpoint.pt", "--out", point / "model"], monkeypatch, capsys)
     assert "[Errno 28] No space left on device" in err and str(point / "model") in err, err
     for folder in (point / "eval", point / "model"):
         assert not folder.exists() or leftovers(folder) == []
@@ -94,7 +85,7 @@ def test_a_study_on_a_full_disk_is_one_line_and_leaves_only_whole_files(filler_k
     capsys.readouterr()
     subprocess.run(["dd", "if=/dev/zero", f"of={point / 'filler'}", "bs=1k", f"count={filler_kb}"], capture_output=True)
     out = point / "study"
-    err = one_error_line(study_cli.main, ["--from-eval", tmp_path / "eval", "--out", out], monkeypatch, capsys)
+    err = cli_error(study_cli.main, ["--from-eval", tmp_path / "eval", "--out", out], monkeypatch, capsys)
     assert "[Errno 28] No space left on device" in err and str(out) in err, err
     assert not out.exists() or leftovers(out) == []
     written = {p.name: p.read_bytes() for p in out.iterdir()} if out.exists() else {}
