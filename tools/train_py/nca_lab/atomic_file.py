@@ -13,6 +13,18 @@ from typing import BinaryIO, Callable
 from .run_events import events
 
 
+TEMPORARY_SUFFIX = ".tmp"
+
+
+def temporaries_of(path: Path) -> list[Path]:
+    """The temporary files of saves of `path` that never finished (.NAME.PID.tmp: a killed writer's)."""
+    prefix = f".{path.name}."
+    return [
+        p for p in path.parent.iterdir()
+        if p.name.startswith(prefix) and p.name.endswith(TEMPORARY_SUFFIX) and p.name[len(prefix) : -len(TEMPORARY_SUFFIX)].isdigit()
+    ]  # fmt: skip
+
+
 def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], event: str | None = None) -> None:
     """A reader (or a rerun after a kill) sees the old file or the new one, never half of one:
     a temporary file beside it, flushed to disk, then renamed over it. `data` is text (written as
@@ -20,7 +32,7 @@ def write_atomic(path: Path, data: str | bytes | Callable[[BinaryIO], object], e
 
     With `event`, the save reports its instants to run_events (event, then -written, -renamed):
     the training checkpoint's points where a kill must be survivable."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}{TEMPORARY_SUFFIX}")
     try:
         with open(tmp, "wb") as f:
             out = events().writing(f, event) if event else f

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from .atomic_file import write_atomic
+from .atomic_file import temporaries_of, write_atomic
 from .eval_config import EvalConfig
 from .eval_models import target_size
 from .eval_results import RESULT_COLUMNS
@@ -90,10 +90,8 @@ def discard_stale_saves(partial: Path) -> None:
     (write_atomic's .NAME.PID.tmp). They are never read as results; this only tidies. Only one
     job evaluates a model at a time (the output folder is locked, and a study's evaluation jobs
     get disjoint models), so none of them is live."""
-    prefix, suffix = f".{partial.name}.", ".tmp"
-    for p in partial.parent.iterdir():
-        if p.name.startswith(prefix) and p.name.endswith(suffix) and p.name[len(prefix) : -len(suffix)].isdigit():
-            p.unlink(missing_ok=True)
+    for p in temporaries_of(partial):
+        p.unlink(missing_ok=True)
 
 
 def save_rows(partial: Path, settings: dict, key: dict, rows: list[dict]) -> None:
