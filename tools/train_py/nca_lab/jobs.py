@@ -19,21 +19,18 @@ from .atomic_file import write_atomic
 from .checkpoint_format import checkpoint_path
 from .eval_config import EvalConfig
 from .evaluate import evaluate_models
-from .images import same_image_file
 from .output_lock import exclusive_output
 from .train import train_many
-from .train_config import RESUME_FREE, TrainConfig
+from .train_config import RESUME_FREE, TrainConfig, settings_changed
 
 
 def training_inputs(cfg: TrainConfig) -> dict:
     return json.loads(json.dumps({k: v for k, v in asdict(cfg).items() if k not in RESUME_FREE}))
 
 
-def _same_inputs(recorded: dict, wanted: dict) -> bool:
-    """The inputs a model folder records against a job's; its texture may have moved (same bytes)."""
-    if isinstance(recorded, dict) and "image" in recorded and same_image_file(recorded["image"], wanted["image"]):
-        recorded = {**recorded, "image": wanted["image"]}
-    return recorded == wanted
+def _same_inputs(recorded: object, wanted: dict) -> bool:
+    """The inputs a model folder records against a job's (its texture may have moved: train_config.settings_changed)."""
+    return isinstance(recorded, dict) and not settings_changed(recorded, wanted)
 
 
 @dataclass

@@ -4,9 +4,11 @@ differ between models trained together or change on a resume."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, fields
 
 from .device import resolve_device
+from .images import same_image_file
 from .loss import LOSS_KINDS
 from .model import NCAConfig
 from .stack import FIELD_IMPLS
@@ -69,6 +71,15 @@ class TrainConfig:
 SHARED_SETTINGS = ("solver", "dt", "seed_size", "batch_size", "reseed_every", "rollout_min", "rollout_max", "channels", "hidden", "device", "field_impl", "tf32")
 # Settings a resumed run may change.
 RESUME_FREE = {"iterations": 0, "progress": True, "export": True, "device": "auto", "field_impl": "auto", "tf32": False}
+
+
+def settings_changed(recorded: dict, wanted: dict, free: Iterable[str] = ()) -> list[str]:
+    """The settings in which a run's recorded configuration differs from the one asked for, but
+    the `free` ones. A texture that moved is no change when its bytes are the same."""
+    changed = sorted(k for k in recorded.keys() | wanted.keys() if k not in free and recorded.get(k) != wanted.get(k))
+    if "image" in changed and same_image_file(recorded["image"], wanted["image"]):
+        changed.remove("image")
+    return changed
 
 
 

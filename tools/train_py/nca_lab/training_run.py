@@ -18,12 +18,12 @@ import torch
 
 from .checkpoint_format import LEGACY_POOL, checkpoint_path, is_pool_name, pool_path, read_pool, read_training_checkpoint, remove_leftovers, save_checkpoint
 from .checkpoint_import import load_weights
-from .images import load_target, same_image_file
+from .images import load_target
 from .loss import TextureLoss
 from .model import NCAConfig, NoiseNCA
 from .run_events import events
 from .safe_load import load_checkpoint
-from .train_config import RESUME_FREE, TrainConfig
+from .train_config import RESUME_FREE, TrainConfig, settings_changed
 from .train_outputs import write_training_outputs
 from .training_step import RngStream
 from .vgg import VGGFeatures, build_vgg16_features
@@ -80,10 +80,7 @@ class ModelRun:
         state = load_checkpoint(ckpt, device)  # weights only: a checkpoint's code never runs
         saved = read_training_checkpoint(state, ckpt)
         free = RESUME_FREE | {"out_dir": ""}  # a run folder may be moved or copied, and resumed there
-        if same_image_file(saved.image, cfg.image):
-            free = free | {"image": ""}  # so may its texture, if its bytes are the same
-        if asdict(saved) | free != asdict(cfg) | free:
-            changed = sorted(k for k, v in asdict(saved).items() if k not in free and asdict(cfg)[k] != v)
+        if changed := settings_changed(asdict(saved), asdict(cfg), free):
             raise ValueError(
                 f"--resume: {ckpt} was written with a different configuration ({', '.join(changed)}); only --iterations and the device settings may change"
             )
