@@ -3,6 +3,7 @@
 // (tests/ts/source-layout.test.ts); everything not exported here is internal and may change.
 
 export { CpuEngine } from './cpu/cpu-engine.js';
+export { type CpuThreads, ORT_WASM_FILE, setCpuWasmLocation } from './cpu/ort-field.js';
 export { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from './engine/alignment.js';
 export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine/engine.js';
 export { DEFAULT_DIVERGENCE_BOUND } from './engine/engine.js';

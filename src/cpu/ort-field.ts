@@ -67,6 +67,42 @@ interface LoadedOrt {
 
 let loaded: Promise<LoadedOrt> | undefined;
 
+/** The file onnxruntime-web's wasm build (`onnxruntime-web/wasm`) runs. */
+export const ORT_WASM_FILE = 'ort-wasm-simd-threaded.wasm';
+
+/** Where the page asked onnxruntime-web to fetch its .wasm (undefined: beside its own module). */
+let wasmUrl: string | undefined;
+
+/**
+ * Fetches onnxruntime-web's .wasm from `location` instead of beside onnxruntime-web's own
+ * module (where a bundler copies it from the installed package): for a page that hosts the
+ * 14.8 MB file elsewhere, a CDN or a static folder. `location` is a folder (ending in `/`,
+ * holding ORT_WASM_FILE) or the .wasm file's URL, relative to the page. Only the .wasm moves:
+ * the JavaScript glue stays the one bundled with onnxruntime-web, so the two cannot be of
+ * different versions unless the hosted file is. onnxruntime-web starts once per page, so this
+ * must come before the first CPU engine starts.
+ */
+export function setCpuWasmLocation(location: string | URL): void {
+  const base = (globalThis as { location?: { href?: string } }).location?.href;
+  let url: URL;
+  try {
+    url = new URL(String(location), base);
+  } catch {
+    throw new EngineConfigError('cpuWasmLocation', `is not a URL: ${String(location)}`);
+  }
+  if (!url.pathname.endsWith('.wasm')) {
+    if (!url.pathname.endsWith('/')) throw new EngineConfigError('cpuWasmLocation', `must be a folder ending in '/' or a .wasm file, got ${url.href}`);
+    url = new URL(ORT_WASM_FILE, url);
+  }
+  if (loaded !== undefined && url.href !== wasmUrl) {
+    throw new EngineConfigError(
+      'cpuWasmLocation',
+      `onnxruntime-web has already started with ${wasmUrl ?? 'the .wasm beside its module'}; set the location before the first CPU engine starts`,
+    );
+  }
+  wasmUrl = url.href;
+}
+
 // onnxruntime-web's wasm backend runs one inference at a time per page ("Session already
 // started" otherwise), so runs of every session (two engines side by side, several
 // widgets) are queued here.
@@ -87,6 +123,8 @@ export async function loadOrt(requested?: number): Promise<LoadedOrt> {
   loaded ??= import('onnxruntime-web/wasm').then(
     (ort) => {
       ort.env.wasm.numThreads = plan.count;
+      // The object form moves the .wasm alone; a prefix string would fetch the glue from there too.
+      if (wasmUrl !== undefined) ort.env.wasm.wasmPaths = { wasm: wasmUrl };
       return { ort, threads: plan };
     },
     (e: unknown) => {
@@ -113,7 +151,8 @@ function startFailure(e: unknown): string {
   if (/CompileError|WebAssembly|wasm-unsafe-eval|Content Security Policy/i.test(text)) {
     return `the page refused to compile WebAssembly (a Content-Security-Policy needs 'wasm-unsafe-eval' in script-src for the CPU engine): ${text}`;
   }
-  return `onnxruntime-web failed (${text})`;
+  const where = wasmUrl === undefined ? '' : ` with its .wasm from ${wasmUrl} (setCpuWasmLocation)`;
+  return `onnxruntime-web failed${where} (${text})`;
 }
 
 export class OrtField {
