@@ -5,7 +5,8 @@
 #   - type-checks its TypeScript (loadModel, createEngine, the widget's element type, and an import of
 #     every name the package's JavaScript exports) with tsc --noEmit,
 #   - builds with vite, and Playwright (Debian's chromium) sees its pages grow a texture from a
-#     model folder the project serves itself, on both engines (tests/consumer/consumer.spec.ts),
+#     model folder the project serves itself, on both engines, built and on vite's dev server
+#     (tests/consumer/consumer.spec.ts),
 #   - runs the CPU engine in plain Node from the installed package (cpu-node.mjs).
 # KEEP=1 keeps the scratch folder and prints its path.
 set -euo pipefail
@@ -58,6 +59,6 @@ node -e '
   if (bad.length) { console.error(`cpu-node.mjs: ${bad.join("; ")}`); process.exit(1); }
 ' "$node_out"
 free_port() { node -e "const s=require('net').createServer().listen(0,'127.0.0.1',()=>{console.log(s.address().port);s.close()})"; }
-export CONSUMER_DIR=$scratch CONSUMER_PORT=${CONSUMER_PORT:-$(free_port)}
-echo "== consumer: Playwright (vite preview of the built project on port $CONSUMER_PORT)"
+export CONSUMER_DIR=$scratch CONSUMER_PORT=${CONSUMER_PORT:-$(free_port)} CONSUMER_DEV_PORT=${CONSUMER_DEV_PORT:-$(free_port)}
+echo "== consumer: Playwright (vite preview of the built project on port $CONSUMER_PORT, its dev server on $CONSUMER_DEV_PORT)"
 npx playwright test -c tests/consumer/playwright.config.ts "$@"

@@ -148,10 +148,16 @@ export function liveOrtSessions(): number {
 /** What onnxruntime-web's start-up error means for the page, in one line. */
 function startFailure(e: unknown): string {
   const text = e instanceof Error ? e.message : String(e);
-  if (/CompileError|WebAssembly|wasm-unsafe-eval|Content Security Policy/i.test(text)) {
+  if (/wasm-unsafe-eval|Content Security Policy|Refused to compile/i.test(text)) {
     return `the page refused to compile WebAssembly (a Content-Security-Policy needs 'wasm-unsafe-eval' in script-src for the CPU engine): ${text}`;
   }
   const where = wasmUrl === undefined ? '' : ` with its .wasm from ${wasmUrl} (setCpuWasmLocation)`;
+  // The bytes of "<!do": a server answered the .wasm's URL with an HTML page (a 404 page, an
+  // SPA fallback, or a dev server's pre-bundled copy of onnxruntime-web looking beside itself).
+  if (/expected magic word 00 61 73 6d, found 3c/.test(text)) {
+    const file = wasmUrl === undefined ? 'beside its module' : `${wasmUrl}, set by setCpuWasmLocation`;
+    return `onnxruntime-web's .wasm (${file}) was answered with an HTML page, not WebAssembly: serve ${ORT_WASM_FILE} beside onnxruntime-web's module (with vite's dev server, exclude onnxruntime-web from optimizeDeps) or point setCpuWasmLocation at it (${text})`;
+  }
   return `onnxruntime-web failed${where} (${text})`;
 }
 

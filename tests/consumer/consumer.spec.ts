@@ -77,6 +77,34 @@ test("setCpuWasmLocation: onnxruntime-web's .wasm is fetched from the folder the
   expect(errors).toEqual([]);
 });
 
+test('setCpuWasmLocation at a folder without the .wasm: the widget says the server sent a page, not WebAssembly', async ({ page }) => {
+  // vite preview answers a missing file with the site's index.html, as many static hosts do.
+  await page.goto('/hosted.html?ort=/nowhere/');
+  const el = page.locator('#cpu');
+  await expect(el).toHaveAttribute('state', 'error');
+  const error = await el.evaluate((w) => (w as HTMLElement & { error?: string }).error);
+  expect(error).toContain(
+    "the CPU engine could not start: onnxruntime-web's .wasm (http://127.0.0.1:" +
+      new URL(page.url()).port +
+      '/nowhere/ort-wasm-simd-threaded.wasm, set by setCpuWasmLocation) was answered with an HTML page, not WebAssembly',
+  );
+});
+
+test("the project's dev server (onnxruntime-web excluded from pre-bundling, as docs/npm-package.md says): both engines grow the texture", async ({ page }) => {
+  const errors = captureErrors(page);
+  await page.goto(`http://127.0.0.1:${process.env['CONSUMER_DEV_PORT'] ?? 4176}/index.html`);
+  for (const [id, backend] of [
+    ['#gpu', 'webgpu'],
+    ['#cpu', 'cpu'],
+  ] as const) {
+    const g = await grown(page, id);
+    expect(g.backend, id).toBe(backend);
+    expect(g.correlation, id).toBeGreaterThan(0.3);
+  }
+  await expect(page.locator('#api-result')).toHaveText('ok cpu 24 steps, rk4-trained');
+  expect(errors).toEqual([]);
+});
+
 test('the standalone module by one script tag, its onnxruntime-web beside it', async ({ page }) => {
   const errors = captureErrors(page);
   const wasm = wasmRequests(page);

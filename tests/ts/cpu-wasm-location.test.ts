@@ -6,8 +6,8 @@ import { loadGolden } from './helpers/fixtures.js';
 
 // setCpuWasmLocation (src/cpu/ort-field.ts): where onnxruntime-web fetches its .wasm. Its
 // working case, a site's own folder in Chromium, is tests/consumer/consumer.spec.ts; here, in
-// Node, the refusals, and a location that holds no .wasm failing as an engine that cannot
-// start, not as a hang. Runs in its own module graph (vitest isolates files), so
+// Node, the refusals, and a location that holds no .wasm failing as an engine that cannot start,
+// naming it (a location answered with an HTML page is a consumer test too). Runs in its own module graph (vitest isolates files), so
 // onnxruntime-web has not started when the file begins.
 
 describe('setCpuWasmLocation', () => {
@@ -24,19 +24,18 @@ describe('setCpuWasmLocation', () => {
     setCpuWasmLocation(new URL('https://cdn.example/ort/custom-name.wasm'));
   });
 
-  it('a location with no .wasm: the CPU engine fails to start, and the location is then fixed for the page', async () => {
+  it('a location with no .wasm: the CPU engine fails to start naming it, and the location is then fixed for the page', async () => {
     const golden = loadGolden();
-    const missing = new URL('./no-such-folder/', import.meta.url);
-    setCpuWasmLocation(missing);
+    const folder = new URL('./no-such-folder/', import.meta.url);
+    const wasm = new URL(ORT_WASM_FILE, folder).href;
+    setCpuWasmLocation(folder);
     const err = await CpuEngine.create(golden.model, golden.onnx, { width: 8, height: 8, seed: 1, solver: 'euler', dt: 1 }).catch((e: unknown) => e);
     expect(err).toBeInstanceOf(EngineStartError);
-    expect((err as Error).message).toContain(
-      `the CPU engine could not start: onnxruntime-web failed with its .wasm from ${new URL(ORT_WASM_FILE, missing).href} (setCpuWasmLocation)`,
-    );
+    expect((err as Error).message).toContain(`the CPU engine could not start: onnxruntime-web failed with its .wasm from ${wasm} (setCpuWasmLocation)`);
     expect(() => setCpuWasmLocation('https://cdn.example/ort/')).toThrow(
-      `cpuWasmLocation: onnxruntime-web has already started with ${new URL(ORT_WASM_FILE, missing).href}; set the location before the first CPU engine starts`,
+      `cpuWasmLocation: onnxruntime-web has already started with ${wasm}; set the location before the first CPU engine starts`,
     );
     // The same location again is no change.
-    setCpuWasmLocation(missing);
+    setCpuWasmLocation(folder);
   });
 });
