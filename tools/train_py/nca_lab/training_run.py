@@ -52,7 +52,7 @@ class ModelRun:
         random.seed(cfg.seed)
         self.model = NoiseNCA(NCAConfig(cfg.channels, cfg.hidden, cfg.noise_level))
         if vgg is None:
-            vgg = VGGFeatures().to(device)
+            vgg = VGGFeatures.from_source(cfg.vgg_source).to(device)
         else:
             build_vgg16_features()  # draws what building VGGFeatures draws: this model's stream is a lone run's
         self.model.to(device)
