@@ -31,7 +31,8 @@ export function eraseAt(app: DemoApp, cx: number, cy: number): Promise<void> {
   });
 }
 
-export function attachBrush(app: DemoApp, canvas: HTMLCanvasElement): void {
+/** The brush on panel i's canvas; not on a diverged panel, which a click restarts instead (panel.ts). */
+export function attachBrush(app: DemoApp, canvas: HTMLCanvasElement, i: number): void {
   const { ui } = app;
   let down = false;
   const at = (e: PointerEvent): void => {
@@ -42,7 +43,7 @@ export function attachBrush(app: DemoApp, canvas: HTMLCanvasElement): void {
     void eraseAt(app, x, y);
   };
   canvas.addEventListener('pointerdown', (e) => {
-    if (!ui.brush.checked) return;
+    if (!ui.brush.checked || app.panels[i]?.diverged) return;
     down = true;
     canvas.setPointerCapture(e.pointerId);
     at(e);

@@ -8,7 +8,7 @@ import { rebuild } from './panels.js';
 import { createPicker } from './picker.js';
 import { wireRecorder } from './recorder.js';
 import { findUi } from './ui.js';
-import { parseStateReport } from './url-state.js';
+import { parseStateReport, unknownModel } from './url-state.js';
 import { wireUserModels } from './user-models.js';
 import { showUrlNotice } from './view.js';
 
@@ -33,7 +33,12 @@ async function start(app: DemoApp): Promise<void> {
     document.body.dataset['ready'] = 'error';
     return;
   }
-  if (!current(app)) state.model = app.models[0]?.id ?? '';
+  if (!current(app)) {
+    const first = app.models[0];
+    // A model the manifest does not list (a typo, a model added to the page before a reload) falls back to its first, and says so.
+    if (state.model !== '' && first) showUrlNotice(app.ui, [...url.ignored, unknownModel(state.model, first, state.manifest)]);
+    state.model = first?.id ?? '';
+  }
   app.picker = createPicker(app.ui.modelList, groupModels(app.models), (id) => pickModel(app, id));
   app.picker.select(state.model);
   app.ui.app.hidden = false;

@@ -1,5 +1,5 @@
 import type { AnyEngine, EngineOptions } from '../../src/index.js';
-import { angleOf, type DemoApp, dtOf, solverOf } from './app.js';
+import { angleOf, type DemoApp, dtOf, solverOf, withPlayer } from './app.js';
 import { attachBrush } from './brush.js';
 
 // One panel: the settings its engine is built with, and the canvas around an engine. The
@@ -30,6 +30,10 @@ export function mountCanvas(app: DemoApp, i: number, engine: AnyEngine): HTMLCan
   canvas.dataset['panel'] = String(i);
   canvas.setAttribute('aria-label', `texture, ${engine.solver} at dt ${dtOf(app, i)}`);
   ui.boxes[i]?.replaceChildren(canvas);
-  attachBrush(app, canvas);
+  attachBrush(app, canvas, i);
+  // A diverged state is garbage under any setting, as in the widget: a click starts the panel again from its seed.
+  canvas.addEventListener('click', () => {
+    if (app.panels[i]?.diverged) void withPlayer(app, (p) => p.restart(i));
+  });
   return canvas;
 }

@@ -37,6 +37,7 @@ export function findUi() {
     solver: $<HTMLSelectElement>('solver'),
     dt: $<HTMLInputElement>('dt'),
     dtValue: $<HTMLOutputElement>('dt-value'),
+    dtHint: $<HTMLElement>('dt-hint'),
     rtolRow: $<HTMLLabelElement>('rtol-row'),
     rtol: $<HTMLInputElement>('rtol'),
     rtolValue: $<HTMLOutputElement>('rtol-value'),
@@ -57,6 +58,7 @@ export function findUi() {
     solver2: $<HTMLSelectElement>('solver2'),
     dt2: $<HTMLInputElement>('dt2'),
     dt2Value: $<HTMLOutputElement>('dt2-value'),
+    dt2Hint: $<HTMLElement>('dt2-hint'),
   };
 }
 

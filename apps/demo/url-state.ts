@@ -205,3 +205,9 @@ export function serializeState(s: DemoState): string {
   if (s.alignment !== d.alignment) p.set('alignment', s.alignment);
   return `?${p.toString()}`;
 }
+
+/** The notice for a model= the manifest does not list; the page shows `first` instead. */
+export function unknownModel(id: string, first: { readonly id: string; readonly name: string }, manifest: string): IgnoredParam {
+  const why = /^user-\d+$/.test(id) ? ' (a model you add stays only until the page is reloaded: add it again)' : '';
+  return { key: 'model', value: id, message: `model="${id}" is not in ${manifest}${why}, so the first model, ${first.name}, is shown` };
+}

@@ -50,7 +50,11 @@ export function showPanels(app: DemoApp): void {
     const div = ui.divs[i];
     if (div) {
       div.dataset['diverged'] = p.diverged ? '1' : '0';
-      div.textContent = p.diverged ? `diverged at step ${p.diverged.step} (${p.diverged.reason})` : 'stable';
+      div.textContent = p.diverged ? `diverged at step ${p.diverged.step} (${p.diverged.reason}): click the panel to restart it` : 'stable';
+    }
+    if (p.canvas) {
+      p.canvas.classList.toggle('diverged', p.diverged !== undefined);
+      p.canvas.title = p.diverged ? 'diverged: click to restart from the seed' : '';
     }
   }
 }
@@ -93,11 +97,19 @@ export function syncControls(app: DemoApp): void {
   ui.solver2.value = state.solver2;
   ui.dt2.value = String(Math.log10(state.dt2));
   ui.dt2Value.value = String(state.dt2);
+  showDtApplies(ui.dt, ui.dtHint, adaptiveOf(app, 0));
+  showDtApplies(ui.dt2, ui.dt2Hint, adaptiveOf(app, 1));
   app.picker?.select(state.model);
   showPlaying(app);
   showPanels(app);
   syncPlayer(app);
   updateUrl(app);
+}
+
+/** A dt slider under an adaptive solver is disabled and says why: the controller chooses the step, from rtol. */
+function showDtApplies(slider: HTMLInputElement, hint: HTMLElement, adaptive: boolean): void {
+  slider.disabled = adaptive;
+  hint.hidden = !adaptive;
 }
 
 /** The link's values that fell back to their defaults (url-state.ts), said once at load; the URL is rewritten without them. */

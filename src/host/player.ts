@@ -205,6 +205,16 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
     return done;
   }
 
+  /** Lane `index` back to its seed's noise (a click on a diverged panel); the other lanes run on. */
+  restart(index: number): Promise<void> {
+    const lane = this.lanesNow[index];
+    if (lane === undefined) return Promise.reject(new RangeError(`no lane ${index}: the player has ${this.lanesNow.length}`));
+    const done = this.run(() => this.restartLane(lane));
+    // The stop step counts lane 0's steps: its restart lets the run reach it again.
+    if (index === 0) this.doneAt = -1;
+    return done;
+  }
+
   /** n steps on every running lane, then a render (what a frame does, outside the loop and its stop step). */
   step(n: number): Promise<void> {
     return this.run(async () => {

@@ -169,6 +169,28 @@ describe('Player on the CPU engine', () => {
     }
   });
 
+  it('restart(i) takes lane i back to its seed, the other lane untouched; an unknown lane is refused', async () => {
+    const frames = new ManualFrames();
+    const settings: EngineOptions[] = [{ ...base }, { ...base, divergenceBound: 0.1 }];
+    const player = new Player(loaded, { engineOptions: (i) => settings[i] ?? base, lanes: 2, backend: 'cpu', frames, stepsPerFrame: 4 });
+    try {
+      await player.start();
+      for (let i = 0; i < 2; i++) await frames.run(player);
+      expect(laneOf(player, 1).diverged).toBeDefined();
+      const lane0 = await laneOf(player, 0).engine.readState();
+      await player.restart(1);
+      expect(player.lanes.map((l) => [l.steps, l.diverged])).toEqual([
+        [8, undefined],
+        [0, undefined],
+      ]);
+      expect(Array.from(await laneOf(player, 1).engine.readState())).toEqual(Array.from(seededState(base.seed, golden.model.channels, 32, 32, golden.model.noiseLevel)));
+      expect(Array.from(await laneOf(player, 0).engine.readState())).toEqual(Array.from(lane0));
+      await expect(player.restart(2)).rejects.toThrow('no lane 2: the player has 2');
+    } finally {
+      player.destroy();
+    }
+  });
+
   it('a start that fails rejects with the typed error and leaves the Player in error', async () => {
     const player = new Player({ model: golden.model }, { engineOptions: () => base, backend: 'cpu', frames: new ManualFrames() });
     await expect(player.start()).rejects.toThrow(/field\.onnx/);

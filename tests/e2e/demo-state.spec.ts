@@ -1,0 +1,111 @@
+import { expect, type Page, test } from '@playwright/test';
+import { captureErrors, hook, openDemo, setRange } from './helpers.js';
+
+// The demo shows the state it runs: a panel's badge follows its settings (a diverged panel
+// whose solver, dt or perception changes starts again from its seed), a click restarts a
+// diverged panel, a dt slider that does not apply is disabled and says why, and a model the
+// manifest does not list is named in the notice. On the CPU engine at 32 px: at grid spacing
+// 0.4 the RK4-trained model runs stable under RK4 while forward Euler at dt 1 leaves the
+// divergence bound within 20 steps.
+
+const DIVERGING_B = { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, seed: 7, paused: 1, compare: 1, solver2: 'euler', dx: 0.4, dy: 0.4 } as const;
+
+const run = (page: Page, n: number): Promise<void> => hook(page, (h, k) => h.run(k), n);
+const steps = (page: Page): Promise<number[]> => hook(page, (h) => h.steps());
+const idle = (page: Page): Promise<void> => hook(page, (h) => h.idle());
+
+async function divergeB(page: Page): Promise<void> {
+  await openDemo(page, DIVERGING_B);
+  await run(page, 20);
+  await expect(page.locator('#div-b')).toHaveAttribute('data-diverged', '1');
+  await expect(page.locator('#div-b')).toHaveText(/^diverged at step \d+ \(overflow\): click the panel to restart it$/);
+  await expect(page.locator('#div-a')).toHaveText('stable');
+}
+
+test('a diverged panel whose solver changes starts again from its seed, and its badge follows; the other panel runs on', async ({ page }) => {
+  const errors = captureErrors(page);
+  await divergeB(page);
+  await page.locator('#solver2').selectOption('rk4');
+  await idle(page);
+  await expect(page.locator('#label-b')).toHaveText('rk4 · dt 1');
+  await expect(page.locator('#div-b')).toHaveText('stable');
+  expect(await steps(page)).toEqual([20, 0]);
+  // Both panels now run RK4 from the same seed, panel B 20 steps behind: both stay stable.
+  await run(page, 20);
+  await expect(page.locator('#div-b')).toHaveText('stable');
+  await expect(page.locator('#div-a')).toHaveText('stable');
+  expect(errors).toEqual([]);
+});
+
+test('a diverged panel restarts when its dt or the perception changes', async ({ page }) => {
+  await divergeB(page);
+  await setRange(page, '#dt2', Math.log10(0.5));
+  await idle(page);
+  await expect(page.locator('#div-b')).toHaveText('stable');
+  expect((await steps(page))[1]).toBe(0);
+  // A running panel takes a new dt where it is, with no restart.
+  await run(page, 5);
+  await setRange(page, '#dt2', 0);
+  await idle(page);
+  expect(await steps(page)).toEqual([25, 5]);
+  // Diverged again (from the seed), a rotation restarts it.
+  await divergeB(page);
+  await setRange(page, '#rotation', 30);
+  await idle(page);
+  await expect(page.locator('#div-b')).toHaveText('stable');
+  expect((await steps(page))[1]).toBe(0);
+  await expect(page.locator('#div-a')).toHaveText('stable');
+});
+
+test('a click on a diverged panel restarts it (also with the brush on); a click on a running panel does nothing', async ({ page }) => {
+  await divergeB(page);
+  const canvasB = page.locator('#box-b canvas');
+  await expect(canvasB).toHaveAttribute('title', 'diverged: click to restart from the seed');
+  await page.locator('#box-a canvas').click();
+  await idle(page);
+  expect(await steps(page)).toEqual([20, 20]);
+  await page.locator('#brush').check();
+  await canvasB.click();
+  await idle(page);
+  await expect(page.locator('#div-b')).toHaveText('stable');
+  await expect(canvasB).toHaveAttribute('title', '');
+  expect(await steps(page)).toEqual([20, 0]);
+  // The brush did not write into the restarted panel: it is its seed's noise, bit for bit.
+  const restarted = await hook(page, (h) => h.readState(1));
+  await page.locator('#reset').click();
+  await idle(page);
+  expect(await hook(page, (h) => h.readState(1))).toEqual(restarted);
+});
+
+test('the dt slider is disabled under an adaptive solver and says why; so is the second one', async ({ page }) => {
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, seed: 7, paused: 1, compare: 1 });
+  await expect(page.locator('#dt')).toBeEnabled();
+  await expect(page.locator('#dt-hint')).toBeHidden();
+  await page.locator('#solver').selectOption('dopri5');
+  await expect(page.locator('#dt')).toBeDisabled();
+  await expect(page.locator('#dt-hint')).toBeVisible();
+  await expect(page.locator('#dt-hint')).toHaveText(/an adaptive solver chooses its own steps/);
+  // The hint is the slider's description for a screen reader.
+  await expect(page.locator('#dt')).toHaveAccessibleDescription(/dt does not apply: an adaptive solver chooses its own steps/);
+  await expect(page.locator('#dt2')).toBeEnabled();
+  await page.locator('#solver2').selectOption('bs3');
+  await expect(page.locator('#dt2')).toBeDisabled();
+  await expect(page.locator('#dt2-hint')).toBeVisible();
+  await page.locator('#solver').selectOption('rk4');
+  await expect(page.locator('#dt')).toBeEnabled();
+  await expect(page.locator('#dt-hint')).toBeHidden();
+});
+
+test('a model the manifest does not list: the first model runs and the notice names the one asked for', async ({ page }) => {
+  await openDemo(page, { model: 'nope', backend: 'cpu', size: 32, paused: 1 });
+  const notice = page.locator('#url-notice');
+  await expect(notice).toBeVisible();
+  await expect(notice).toHaveAttribute('data-ignored', 'model');
+  await expect(notice).toContainText('model="nope" is not in /tests/e2e/fixtures/manifest.json, so the first model,');
+  expect(new URL(page.url()).searchParams.get('model')).not.toBe('nope');
+  // A model added to the page (user-N) is gone after a reload, and the notice says why.
+  await openDemo(page, { model: 'user-1', backend: 'cpu', size: 32, paused: 1, seed: 'x' });
+  await expect(notice).toContainText('a model you add stays only until the page is reloaded');
+  // The other ignored values of the link are still named beside it.
+  await expect(notice).toHaveAttribute('data-ignored', 'seed model');
+});
