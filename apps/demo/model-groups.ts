@@ -1,13 +1,16 @@
 import { SOLVER_NAMES, type SolverName } from '../../src/index.js';
 import { type ManifestEntry, textureStem } from './manifest.js';
+import { textureName } from './names.js';
 
 // The picker's cards: one per manifest group (a texture at one size and noise level), its
 // models in tableau order, so the models trained with Euler, Heun or RK4 sit side by side.
 
 export interface ModelGroup {
   readonly key: string;
-  /** The texture's name, e.g. "bubbly_0101". */
+  /** The texture's name as a reader says it, e.g. "Bubbly" (names.ts). */
   readonly title: string;
+  /** The dataset's id of the texture, e.g. "bubbly_0101" (the card's secondary line). */
+  readonly textureId: string;
   /** e.g. "64 px · noise 0.15" ('' when the manifest does not say), "yours · …" for a model the user added. */
   readonly detail: string;
   readonly thumbnail: string | undefined;
@@ -40,9 +43,11 @@ export function groupModels(models: readonly ManifestEntry[]): ModelGroup[] {
       first.imageSize !== undefined ? `${first.imageSize} px` : '',
       first.noiseLevel !== undefined ? `noise ${first.noiseLevel}` : '',
     ];
+    const textureId = first.texture ? textureStem(first.texture) : (key.split(' · ')[0] ?? key);
     return {
       key,
-      title: first.texture ? textureStem(first.texture) : (key.split(' · ')[0] ?? key),
+      title: first.userSupplied ? textureId : textureName(textureId),
+      textureId,
       detail: detail.filter(Boolean).join(' · '),
       thumbnail: list.find((m) => m.thumbnail)?.thumbnail,
       models: sorted.map((x) => x.m),
@@ -78,4 +83,13 @@ export function trainingDescription(m: ManifestEntry): string {
   if (m.iterations !== undefined) parts.push(`${m.iterations} iterations`);
   if (m.finalLoss !== undefined) parts.push(`final loss ${m.finalLoss.toFixed(3)}`);
   return parts.join(', ');
+}
+
+/** The model as a reader names it, "Bubbly · RK4-trained · 64 px": in the panels' captions and the page's title. */
+export function modelTitle(m: ManifestEntry): string {
+  const stem = m.texture ? textureStem(m.texture) : '';
+  const parts = [stem && !m.userSupplied ? textureName(stem) : m.name, m.solver ? `${solverLabel(m.solver)}-trained` : 'training solver unknown'];
+  if (m.imageSize !== undefined) parts.push(`${m.imageSize} px`);
+  if (m.userSupplied) parts.push('yours');
+  return parts.join(' · ');
 }

@@ -2,6 +2,7 @@ import type { PlayerReadyEvent } from '../../src/index.js';
 import { CpuEngine, loadModel, Player } from '../../src/index.js';
 import { current, type DemoApp, fill, reportError, setStatus, syncPlayer } from './app.js';
 import type { ManifestEntry } from './manifest.js';
+import { modelTitle } from './model-groups.js';
 import { engineOptions, mountCanvas } from './panel.js';
 import { applyZoom, render, showDrawn, showPanels, syncControls } from './view.js';
 
@@ -30,8 +31,13 @@ async function buildPlayer(app: DemoApp, entry: ManifestEntry): Promise<void> {
   const { state, ui } = app;
   if (!app.loaded || app.loadedUrl !== entry.url) {
     setStatus(app, `Loading ${entry.name}…`);
-    // A user's model was validated when it was added (apps/demo/user-models.ts).
-    app.loaded = app.userModels.loaded.get(entry.url) ?? (await loadModel(entry.url));
+    showLoading(app, `Loading ${modelTitle(entry)}…`);
+    try {
+      // A user's model was validated when it was added (apps/demo/user-models.ts).
+      app.loaded = app.userModels.loaded.get(entry.url) ?? (await loadModel(entry.url));
+    } finally {
+      showLoading(app, undefined);
+    }
     app.loadedUrl = entry.url;
   }
   const loaded = app.loaded;
@@ -78,6 +84,7 @@ async function buildPlayer(app: DemoApp, entry: ManifestEntry): Promise<void> {
 function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEvent): void {
   const { ui } = app;
   app.choice = { backend: e.backend, reason: e.reason };
+  // The why is there on demand (a <details>): the summary says only which engine runs.
   ui.engineInfo.textContent = `engine: ${e.reason}`;
   ui.engineInfo.dataset['backend'] = e.backend;
   document.body.dataset['backend'] = e.backend;
@@ -86,7 +93,11 @@ function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEv
   if (first instanceof CpuEngine) {
     ui.engineInfo.textContent = `engine: ${e.reason}; ${first.threads.reason}`;
     ui.engineInfo.dataset['threads'] = String(first.threads.count);
-  } else delete ui.engineInfo.dataset['threads'];
+    ui.engineSummary.textContent = `CPU engine (wasm) · ${first.threads.count === 1 ? 'one thread' : `${first.threads.count} threads`}`;
+  } else {
+    delete ui.engineInfo.dataset['threads'];
+    ui.engineSummary.textContent = 'WebGPU engine';
+  }
   applyZoom(app);
   render(app);
   syncControls(app);
@@ -96,7 +107,15 @@ function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEv
     document.body.dataset['recoveries'] = String(app.recovery.count);
     const from = e.restoredStep === undefined ? ' from the seed' : ` from the state at step ${e.restoredStep}`;
     setStatus(app, `Recovered from a GPU device loss${from}: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
-  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? `Running on the CPU: ${e.reason}` : `Running on WebGPU: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
+  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? 'Running on the CPU engine' : 'Running on WebGPU', e.backend === 'cpu' ? 'cpu' : 'info');
+}
+
+/** The panels' loading line while a model's files arrive (undefined: none). */
+function showLoading(app: DemoApp, text: string | undefined): void {
+  app.ui.loading.hidden = text === undefined;
+  app.ui.loadingText.textContent = text ?? '';
+  if (text === undefined) delete document.body.dataset['loading'];
+  else document.body.dataset['loading'] = '1';
 }
 
 /** The frames and steps per second readouts, over the last second. */

@@ -30,7 +30,7 @@ function buildCard(group: ModelGroup, index: number, onPick: (id: string) => voi
   if (group.models.some((m) => m.userSupplied)) el.dataset['userSupplied'] = '1';
   const nameId = `model-group-${index}`;
   const detailId = `${nameId}-detail`;
-  el.setAttribute('aria-labelledby', group.detail ? `${nameId} ${detailId}` : nameId);
+  el.setAttribute('aria-labelledby', `${nameId} ${detailId}`);
   // Shown for sighted users; the group's name and the options carry the same text for assistive technology.
   const img = document.createElement('img');
   img.alt = '';
@@ -46,7 +46,7 @@ function buildCard(group: ModelGroup, index: number, onPick: (id: string) => voi
   const detail = document.createElement('small');
   detail.id = detailId;
   detail.className = 'group-detail';
-  detail.textContent = group.detail;
+  detail.textContent = [group.title === group.textureId ? '' : group.textureId, group.detail].filter(Boolean).join(' · ');
   head.append(name, detail);
   const row = document.createElement('span');
   row.className = 'solvers';
@@ -143,9 +143,29 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
       // The tab stop follows the selection unless the user is moving through the list.
       const selected = all.find((b) => b.dataset['id'] === id) ?? all[0];
       if (selected && !list.contains(document.activeElement)) setTabStop(selected);
+      const card = cards.find((c) => c.el.hasAttribute('data-selected'));
+      if (card) keepInView(card.el);
     },
     destroy(): void {
       listeners.abort();
     },
   };
+}
+
+/**
+ * Scrolls the nearest scrolling ancestor of `el` (the picker's column on a wide screen) so
+ * that `el` shows, and nothing else: scrollIntoView would scroll the page too, moving the
+ * canvas away.
+ */
+function keepInView(el: HTMLElement): void {
+  let box = el.parentElement;
+  while (box && !(box.scrollHeight > box.clientHeight && /auto|scroll/.test(getComputedStyle(box).overflowY))) box = box.parentElement;
+  if (!box || box === document.documentElement || box === document.body) return;
+  // The column's part on screen: before it sticks, its foot lies below the window's.
+  const a = box.getBoundingClientRect();
+  const top = Math.max(a.top, 0);
+  const bottom = Math.min(a.bottom, window.innerHeight);
+  const b = el.getBoundingClientRect();
+  if (b.top < top) box.scrollTop -= top - b.top + 4;
+  else if (b.bottom > bottom) box.scrollTop += Math.min(b.bottom - bottom, b.top - top) + 4;
 }

@@ -1,4 +1,5 @@
-import { adaptiveOf, type DemoApp, dtOf, type Panel, panelSteps, solverOf, syncPlayer, updateUrl, view } from './app.js';
+import { adaptiveOf, current, type DemoApp, dtOf, type Panel, panelSteps, solverOf, syncPlayer, updateUrl, view } from './app.js';
+import { modelTitle } from './model-groups.js';
 import type { Ui } from './ui.js';
 import type { IgnoredParam } from './url-state.js';
 
@@ -44,6 +45,10 @@ export function showAdaptive(app: DemoApp): void {
 export function showPanels(app: DemoApp): void {
   const { ui } = app;
   ui.panelB.hidden = !app.state.compare;
+  const entry = current(app);
+  const title = entry ? modelTitle(entry) : '';
+  for (const el of ui.modelLabels) el.textContent = title;
+  document.title = title ? `${title} · Noise-NCA solver lab` : 'Noise-NCA solver lab';
   for (const [i, p] of app.panels.entries()) {
     const label = ui.labels[i];
     if (label) label.textContent = adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`;

@@ -1,3 +1,4 @@
+import { readFileSync } from 'node:fs';
 import { expect, type Page, test } from '@playwright/test';
 import { captureErrors, hook, openDemo, setRange } from './helpers.js';
 
@@ -108,4 +109,56 @@ test('a model the manifest does not list: the first model runs and the notice na
   await expect(notice).toContainText('a model you add stays only until the page is reloaded');
   // The other ignored values of the link are still named beside it.
   await expect(notice).toHaveAttribute('data-ignored', 'seed model');
+});
+
+test("what runs is named: each panel's caption and the page's title give the model, the engine's why is a click away", async ({ page }) => {
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, seed: 7, paused: 1, compare: 1, solver2: 'euler' });
+  // The test manifest does not list the models' training size, so the caption leaves it out.
+  await expect(page.locator('#model-a')).toHaveText('Bubbly · RK4-trained');
+  await expect(page.locator('#model-b')).toHaveText('Bubbly · RK4-trained');
+  await expect(page.locator('#label-b')).toHaveText('euler · dt 1');
+  await expect(page).toHaveTitle('Bubbly · RK4-trained · Noise-NCA solver lab');
+  await expect(page.locator('#status')).toHaveText('Running on the CPU engine');
+  await expect(page.locator('#engine-summary')).toHaveText(/^CPU engine \(wasm\) · (one thread|\d threads)$/);
+  await expect(page.locator('#engine-info')).toBeHidden();
+  await page.locator('#engine-summary').click();
+  await expect(page.locator('#engine-info')).toBeVisible();
+  await expect(page.locator('#engine-info')).toContainText('engine: CPU engine (onnxruntime-web wasm), as selected');
+  await page.locator('.model[data-id="dotted_0201-rk4"]').click();
+  await idle(page);
+  await expect(page.locator('#model-a')).toHaveText('Dotted · RK4-trained');
+  await expect(page).toHaveTitle('Dotted · RK4-trained · Noise-NCA solver lab');
+});
+
+test("while a model's files arrive the panels say which model is loading", async ({ page }) => {
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, seed: 7, paused: 1 });
+  let release: () => void = () => undefined;
+  const held = new Promise<void>((r) => {
+    release = r;
+  });
+  await page.route('**/dotted_0201-rk4/model.json', async (route) => {
+    await held;
+    await route.continue();
+  });
+  await page.locator('.model[data-id="dotted_0201-rk4"]').click();
+  await expect(page.locator('#loading')).toBeVisible();
+  await expect(page.locator('#loading')).toHaveText(/Loading Dotted · RK4-trained…/);
+  await expect(page.locator('body')).toHaveAttribute('data-loading', '1');
+  release();
+  await idle(page);
+  await expect(page.locator('#loading')).toBeHidden();
+  await expect(page.locator('body')).not.toHaveAttribute('data-loading', '1');
+  await expect(page.locator('#model-a')).toHaveText('Dotted · RK4-trained');
+});
+
+test('the selected card is kept in view in the picker column, without scrolling the page', async ({ page }) => {
+  // The bundled manifest: 13 cards, more than the column shows at 1280 x 900.
+  const manifest = JSON.parse(readFileSync('public/models/manifest.json', 'utf8')) as { models: { id: string }[] };
+  const last = manifest.models.at(-1)?.id ?? '';
+  await page.goto(`/index.html?backend=cpu&size=32&paused=1&model=${last}`);
+  await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
+  const card = page.locator('.model-group[data-selected]');
+  await expect(card).toBeInViewport({ ratio: 0.9 });
+  expect(await page.evaluate(() => window.scrollY)).toBe(0);
+  expect(await page.locator('#models').evaluate((m) => m.scrollTop)).toBeGreaterThan(0);
 });

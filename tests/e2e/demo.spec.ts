@@ -131,7 +131,9 @@ test('model picker: one card per texture with its training solvers; an older man
   const cards = page.locator('.model-group');
   await expect(cards).toHaveCount(2);
   await expect(page.locator('.model')).toHaveCount(3);
-  await expect(cards.nth(0).locator('strong')).toHaveText('bubbly_0101');
+  // The texture's readable name, with the dataset's id on the secondary line.
+  await expect(cards.nth(0).locator('strong')).toHaveText('Bubbly');
+  await expect(cards.nth(0).locator('.group-detail')).toHaveText(/^bubbly_0101\b/);
   await expect(cards.nth(0).locator('.model')).toHaveText(['Euler', 'RK4']);
   await expect(cards.nth(0)).toHaveAttribute('data-selected', '');
   await expect(cards.nth(0).locator('.training')).toHaveText('trained rk4 · dt 1 · 150 it · loss 10.03');
@@ -163,11 +165,11 @@ test('zoo manifest: a card per texture, a button per training solver in tableau 
   await openDemo(page, { ...CPU32, manifest: ZOO_MANIFEST, model: 'bubbly_0101-euler-64px' });
   const cards = page.locator('.model-group');
   await expect(cards).toHaveCount(2);
-  await expect(cards.locator('strong')).toHaveText(['bubbly_0101', 'dotted_0201']);
-  await expect(cards.nth(0).locator('.group-detail')).toHaveText('64 px · noise 1');
+  await expect(cards.locator('strong')).toHaveText(['Bubbly', 'Dotted']);
+  await expect(cards.nth(0).locator('.group-detail')).toHaveText('bubbly_0101 · 64 px · noise 1');
   for (const card of [cards.nth(0), cards.nth(1)]) await expect(card.locator('.model')).toHaveText(['Euler', 'Heun', 'RK4']);
   await expect(cards.nth(0)).toHaveAttribute('aria-labelledby', 'model-group-0 model-group-0-detail');
-  await expect(page.getByRole('group', { name: 'bubbly_0101 64 px · noise 1' }).getByRole('option')).toHaveCount(3);
+  await expect(page.getByRole('group', { name: 'Bubbly bubbly_0101 · 64 px · noise 1' }).getByRole('option')).toHaveCount(3);
   await expect(page.locator('.model[aria-selected="true"]')).toHaveCount(1);
   await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', 'bubbly_0101-euler-64px');
   await run(page, 8);
