@@ -153,19 +153,25 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
 }
 
 /**
- * Scrolls the nearest scrolling ancestor of `el` (the picker's column on a wide screen) so
- * that `el` shows, and nothing else: scrollIntoView would scroll the page too, moving the
- * canvas away.
+ * Scrolls the nearest scrolling ancestor of `el` (the picker's column on a wide screen, its
+ * row of cards on a narrow one) so that `el` shows, and nothing else: scrollIntoView would
+ * scroll the page too, moving the canvas away.
  */
 function keepInView(el: HTMLElement): void {
+  const scrolls = (box: HTMLElement): boolean => {
+    const style = getComputedStyle(box);
+    return (box.scrollHeight > box.clientHeight && /auto|scroll/.test(style.overflowY)) || (box.scrollWidth > box.clientWidth && /auto|scroll/.test(style.overflowX));
+  };
   let box = el.parentElement;
-  while (box && !(box.scrollHeight > box.clientHeight && /auto|scroll/.test(getComputedStyle(box).overflowY))) box = box.parentElement;
+  while (box && !scrolls(box)) box = box.parentElement;
   if (!box || box === document.documentElement || box === document.body) return;
-  // The column's part on screen: before it sticks, its foot lies below the window's.
+  // The box's part on screen: before the column sticks, its foot lies below the window's.
   const a = box.getBoundingClientRect();
+  const b = el.getBoundingClientRect();
   const top = Math.max(a.top, 0);
   const bottom = Math.min(a.bottom, window.innerHeight);
-  const b = el.getBoundingClientRect();
   if (b.top < top) box.scrollTop -= top - b.top + 4;
   else if (b.bottom > bottom) box.scrollTop += Math.min(b.bottom - bottom, b.top - top) + 4;
+  if (b.left < a.left) box.scrollLeft -= a.left - b.left + 4;
+  else if (b.right > a.right) box.scrollLeft += Math.min(b.right - a.right, b.left - a.left) + 4;
 }
