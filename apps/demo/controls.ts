@@ -150,6 +150,10 @@ export function wireControls(app: DemoApp): void {
     syncControls(app);
     void enqueue(app, () => render(app));
   });
+  ui.showTarget.addEventListener('change', () => {
+    state.target = ui.showTarget.checked;
+    syncControls(app);
+  });
   ui.brush.addEventListener('change', () => document.body.classList.toggle('brush', ui.brush.checked));
   ui.backend.addEventListener('change', () => {
     state.backend = ui.backend.value as DemoState['backend'];

@@ -42,6 +42,8 @@ export interface DemoState {
   view: number;
   autoReset: boolean;
   compare: boolean;
+  /** The training image shown beside the grown texture. */
+  target: boolean;
   solver2: EngineSolver;
   /** The adaptive solvers' (bs3, dopri5) relative tolerance, both panels. */
   rtol: number;
@@ -70,6 +72,7 @@ export const DEFAULT_STATE: Readonly<DemoState> = {
   view: -1,
   autoReset: false,
   compare: false,
+  target: false,
   solver2: 'euler',
   dt2: 1,
   rtol: DEFAULT_TOLERANCE.rtol,
@@ -169,6 +172,7 @@ export function parseStateReport(search: string): ParsedState {
   s.view = view === null || view === 'rgb' ? -1 : (r.num('view', (v) => Number.isInteger(v) && v >= 0 && v < 64, 'rgb or a channel in [0, 63]') ?? -1);
   s.autoReset = p.get('autoreset') === '1';
   s.compare = p.get('compare') === '1';
+  s.target = p.get('target') === '1';
   s.playing = p.get('paused') !== '1';
   s.stop = r.num('stop', (v) => Number.isInteger(v) && v >= 0, 'an integer >= 0') ?? 0;
   s.rotation = r.num('rotation', (v) => v >= ROTATION_RANGE[0] && v <= ROTATION_RANGE[1], `a number of degrees in [${ROTATION_RANGE[0]}, ${ROTATION_RANGE[1]}]`) ?? s.rotation;
@@ -199,6 +203,7 @@ export function serializeState(s: DemoState): string {
     p.set('solver2', s.solver2);
     p.set('dt2', String(s.dt2));
   }
+  if (s.target) p.set('target', '1');
   if (!s.playing) p.set('paused', '1');
   if (s.stop > 0) p.set('stop', String(s.stop));
   if (s.rotation !== d.rotation) p.set('rotation', String(s.rotation));

@@ -1,5 +1,7 @@
 import { adaptiveOf, current, type DemoApp, dtOf, type Panel, panelSteps, solverOf, syncPlayer, updateUrl, view } from './app.js';
+import type { ManifestEntry } from './manifest.js';
 import { modelTitle } from './model-groups.js';
+import { showThumbnail } from './thumbnail.js';
 import type { Ui } from './ui.js';
 import type { IgnoredParam } from './url-state.js';
 
@@ -49,6 +51,7 @@ export function showPanels(app: DemoApp): void {
   const title = entry ? modelTitle(entry) : '';
   for (const el of ui.modelLabels) el.textContent = title;
   document.title = title ? `${title} · Noise-NCA solver lab` : 'Noise-NCA solver lab';
+  showTarget(app, entry);
   for (const [i, p] of app.panels.entries()) {
     const label = ui.labels[i];
     if (label) label.textContent = adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
@@ -62,6 +65,23 @@ export function showPanels(app: DemoApp): void {
       p.canvas.title = p.diverged ? 'diverged: click to restart from the seed' : '';
     }
   }
+}
+
+/** The training image beside the grown texture when asked for, at the panels' size (fetched once per model, through the capped fetch). */
+function showTarget(app: DemoApp, entry: ManifestEntry | undefined): void {
+  const { ui, state } = app;
+  ui.panelTarget.hidden = !state.target;
+  if (!state.target) return;
+  const url = entry?.thumbnail;
+  ui.targetImage.hidden = url === undefined;
+  ui.targetCaption.textContent = url === undefined ? 'this model lists no training image' : `the training image${entry?.texture ? ` (${entry.texture})` : ''}`;
+  ui.targetImage.alt = url === undefined ? '' : `the training image${entry?.texture ? `, ${entry.texture}` : ''}`;
+  if (url !== undefined && ui.targetImage.dataset['src'] !== url) {
+    ui.targetImage.dataset['src'] = url;
+    ui.targetImage.removeAttribute('src');
+    showThumbnail(ui.targetImage, url);
+  }
+  ui.targetImage.style.width = `${state.size * state.zoom}px`;
 }
 
 export function showPlaying(app: DemoApp): void {
@@ -99,6 +119,7 @@ export function syncControls(app: DemoApp): void {
   ui.view.value = String(state.view);
   ui.backend.value = state.backend;
   ui.compare.checked = state.compare;
+  ui.showTarget.checked = state.target;
   ui.solver2.value = state.solver2;
   ui.dt2.value = String(Math.log10(state.dt2));
   ui.dt2Value.value = String(state.dt2);

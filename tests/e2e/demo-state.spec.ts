@@ -162,3 +162,24 @@ test('the selected card is kept in view in the picker column, without scrolling 
   expect(await page.evaluate(() => window.scrollY)).toBe(0);
   expect(await page.locator('#models').evaluate((m) => m.scrollTop)).toBeGreaterThan(0);
 });
+
+test('the training image beside the grown texture: a toggle, in the link, at the panels size', async ({ page }) => {
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, zoom: 2, seed: 7, paused: 1 });
+  await expect(page.locator('#panel-target')).toBeHidden();
+  await page.locator('#show-target').check();
+  await expect(page.locator('#panel-target')).toBeVisible();
+  await expect(page.locator('#target-image')).toHaveJSProperty('complete', true);
+  expect(await page.locator('#target-image').evaluate((i) => (i as HTMLImageElement).naturalWidth)).toBeGreaterThan(0);
+  expect(await page.locator('#target-image').evaluate((i) => i.getBoundingClientRect().width)).toBe(64);
+  await expect(page.locator('#target-caption')).toHaveText('the training image (bubbly_0101.jpg)');
+  expect(new URL(page.url()).searchParams.get('target')).toBe('1');
+  // Another model brings its own image.
+  const first = await page.locator('#target-image').getAttribute('src');
+  await page.locator('.model[data-id="dotted_0201-rk4"]').click();
+  await idle(page);
+  await expect(page.locator('#target-caption')).toHaveText('the training image (dotted_0201.jpg)');
+  await expect.poll(() => page.locator('#target-image').getAttribute('src')).not.toBe(first);
+  await page.locator('#show-target').uncheck();
+  await expect(page.locator('#panel-target')).toBeHidden();
+  expect(new URL(page.url()).searchParams.get('target')).toBeNull();
+});

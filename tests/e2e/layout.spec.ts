@@ -32,7 +32,8 @@ function overflows(page: Page): Promise<string[]> {
       for (let p = el.parentElement; p; p = p.parentElement) if (/auto|scroll/.test(getComputedStyle(p).overflowX)) inScroller = true;
       if (!inScroller && r.right > width + 0.5) faults.push(`${name(el)} reaches ${Math.round(r.right)} px, past the window's ${width} px`);
       const clips = /hidden|clip/.test(style.overflowX) || /hidden|clip/.test(style.overflowY);
-      if (clips && (el.scrollWidth > el.clientWidth + 1 || el.scrollHeight > el.clientHeight + 1)) faults.push(`${name(el)} clips its content (${el.scrollWidth}x${el.scrollHeight} in ${el.clientWidth}x${el.clientHeight})`);
+      if (clips && (el.scrollWidth > el.clientWidth + 1 || el.scrollHeight > el.clientHeight + 1))
+        faults.push(`${name(el)} clips its content (${el.scrollWidth}x${el.scrollHeight} in ${el.clientWidth}x${el.clientHeight})`);
     }
     return faults;
   });
