@@ -3,7 +3,7 @@ import { pickModel, wireControls } from './controls.js';
 import { installHook } from './hook.js';
 import { wireKeyboard } from './keyboard.js';
 import { loadManifest } from './manifest.js';
-import { groupModels } from './model-groups.js';
+import { groupModels, textureCards } from './model-groups.js';
 import { rebuild } from './panels.js';
 import { createPicker } from './picker.js';
 import { wireRecorder } from './recorder.js';
@@ -39,7 +39,7 @@ async function start(app: DemoApp): Promise<void> {
     if (state.model !== '' && first) showUrlNotice(app.ui, [...url.ignored, unknownModel(state.model, first, state.manifest)]);
     state.model = first?.id ?? '';
   }
-  app.picker = createPicker(app.ui.modelList, groupModels(app.models), (id) => pickModel(app, id));
+  app.picker = createPicker(app.ui.modelList, textureCards(groupModels(app.models)), (id) => pickModel(app, id));
   app.picker.select(state.model);
   app.ui.app.hidden = false;
   wireUserModels(app);

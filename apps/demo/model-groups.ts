@@ -2,8 +2,9 @@ import { SOLVER_NAMES, type SolverName } from '../../src/index.js';
 import { type ManifestEntry, textureStem } from './manifest.js';
 import { textureName } from './names.js';
 
-// The picker's cards: one per manifest group (a texture at one size and noise level), its
-// models in tableau order, so the models trained with Euler, Heun or RK4 sit side by side.
+// The picker's cards: one per texture, with a row per manifest group (the texture at one size
+// and noise level), each row's models in tableau order, so the models trained with Euler, Heun
+// or RK4 sit side by side and the texture's sizes one under the other.
 
 export interface ModelGroup {
   readonly key: string;
@@ -52,6 +53,30 @@ export function groupModels(models: readonly ManifestEntry[]): ModelGroup[] {
       thumbnail: list.find((m) => m.thumbnail)?.thumbnail,
       models: sorted.map((x) => x.m),
     };
+  });
+}
+
+/** A picker card: one texture and its groups (sizes, noise levels), in the manifest's order. */
+export interface TextureCard {
+  readonly key: string;
+  readonly title: string;
+  readonly textureId: string;
+  readonly thumbnail: string | undefined;
+  readonly rows: readonly ModelGroup[];
+}
+
+/** One card per texture; a model the user added keeps a card of its own. */
+export function textureCards(groups: readonly ModelGroup[]): TextureCard[] {
+  const byTexture = new Map<string, ModelGroup[]>();
+  for (const g of groups) {
+    const key = g.models.some((m) => m.userSupplied) ? `yours:${g.key}` : g.textureId;
+    const rows = byTexture.get(key);
+    if (rows) rows.push(g);
+    else byTexture.set(key, [g]);
+  }
+  return [...byTexture].map(([key, rows]) => {
+    const first = rows[0] as ModelGroup;
+    return { key, title: first.title, textureId: first.textureId, thumbnail: rows.find((r) => r.thumbnail)?.thumbnail, rows };
   });
 }
 

@@ -1,11 +1,11 @@
 import type { ManifestEntry } from './manifest.js';
-import { type ModelGroup, optionLabels, solverLabel, trainingDescription, trainingSummary } from './model-groups.js';
+import { type ModelGroup, optionLabels, solverLabel, type TextureCard, trainingDescription, trainingSummary } from './model-groups.js';
 import { showThumbnail } from './thumbnail.js';
 
-// The demo's model picker: a listbox of cards, one per texture (thumbnail, name, size and
-// noise level), each a group of options, one per training solver. One tab stop (roving
-// tabindex); Left / Right move between options, Up / Down between cards (to the same
-// solver where the card has it), Home / End to the ends; Enter or Space picks. Nothing is
+// The demo's model picker: a listbox of cards, one per texture (thumbnail, name), each a group
+// of options, one per training solver, in a row per size and noise level. One tab stop (roving
+// tabindex); Left / Right move between options, Up / Down between rows (to the same solver
+// where the row has it), Home / End to the ends; Enter or Space picks. Nothing is
 // fetched for a model until it is picked (thumbnails aside, loaded lazily by thumbnail.ts).
 
 export interface Picker {
@@ -15,41 +15,28 @@ export interface Picker {
   destroy(): void;
 }
 
-interface Card {
-  readonly el: HTMLElement;
+/** One row of a card: a group (the texture at one size and noise level) and its options. */
+interface Row {
   readonly options: readonly HTMLButtonElement[];
   readonly models: readonly ManifestEntry[];
+}
+
+interface Card {
+  readonly el: HTMLElement;
+  readonly rows: readonly Row[];
   readonly training: HTMLElement;
 }
 
-function buildCard(group: ModelGroup, index: number, onPick: (id: string) => void): Card {
-  const el = document.createElement('div');
-  el.className = 'model-group';
-  el.dataset['group'] = group.key;
-  el.setAttribute('role', 'group');
-  if (group.models.some((m) => m.userSupplied)) el.dataset['userSupplied'] = '1';
-  const nameId = `model-group-${index}`;
-  const detailId = `${nameId}-detail`;
-  el.setAttribute('aria-labelledby', `${nameId} ${detailId}`);
-  // Shown for sighted users; the group's name and the options carry the same text for assistive technology.
-  const img = document.createElement('img');
-  img.alt = '';
-  img.decoding = 'async';
-  img.setAttribute('aria-hidden', 'true');
-  if (group.thumbnail) showThumbnail(img, group.thumbnail);
-  const head = document.createElement('span');
-  head.className = 'group-head';
-  head.setAttribute('aria-hidden', 'true');
-  const name = document.createElement('strong');
-  name.id = nameId;
-  name.textContent = group.title;
-  const detail = document.createElement('small');
-  detail.id = detailId;
-  detail.className = 'group-detail';
-  detail.textContent = [group.title === group.textureId ? '' : group.textureId, group.detail].filter(Boolean).join(' · ');
-  head.append(name, detail);
-  const row = document.createElement('span');
-  row.className = 'solvers';
+function buildRow(group: ModelGroup, onPick: (id: string) => void, labelled: boolean): { el: HTMLElement; row: Row } {
+  const el = document.createElement('span');
+  el.className = 'solvers';
+  if (labelled) {
+    const variant = document.createElement('small');
+    variant.className = 'variant';
+    variant.setAttribute('aria-hidden', 'true');
+    variant.textContent = group.detail;
+    el.append(variant);
+  }
   const labels = optionLabels(group);
   const options = group.models.map((m, i) => {
     const b = document.createElement('button');
@@ -64,21 +51,58 @@ function buildCard(group: ModelGroup, index: number, onPick: (id: string) => voi
     b.textContent = label;
     const description = trainingDescription(m);
     b.title = `${m.name}: ${description}`;
-    b.setAttribute('aria-label', `${label}, ${description}`);
+    // A card with several sizes names the row's size in each option, for a screen reader.
+    b.setAttribute('aria-label', labelled ? `${label}, ${group.detail}, ${description}` : `${label}, ${description}`);
     b.addEventListener('click', () => onPick(m.id));
     return b;
   });
-  row.append(...options);
+  el.append(...options);
+  return { el, row: { options, models: group.models } };
+}
+
+function buildCard(card: TextureCard, index: number, onPick: (id: string) => void): Card {
+  const el = document.createElement('div');
+  el.className = 'model-group';
+  el.dataset['group'] = card.key;
+  el.setAttribute('role', 'group');
+  if (card.rows.some((r) => r.models.some((m) => m.userSupplied))) el.dataset['userSupplied'] = '1';
+  const nameId = `model-group-${index}`;
+  const detailId = `${nameId}-detail`;
+  el.setAttribute('aria-labelledby', `${nameId} ${detailId}`);
+  // Shown for sighted users; the group's name and the options carry the same text for assistive technology.
+  const img = document.createElement('img');
+  img.alt = '';
+  img.decoding = 'async';
+  img.setAttribute('aria-hidden', 'true');
+  if (card.thumbnail) showThumbnail(img, card.thumbnail);
+  // Beside the head, the rows and the training line, however many rows the card has.
+  img.style.gridRow = `1 / span ${card.rows.length + 2}`;
+  const head = document.createElement('span');
+  head.className = 'group-head';
+  head.setAttribute('aria-hidden', 'true');
+  const name = document.createElement('strong');
+  name.id = nameId;
+  name.textContent = card.title;
+  const detail = document.createElement('small');
+  detail.id = detailId;
+  detail.className = 'group-detail';
+  // One size: it goes on the head line; several: each row says its own.
+  const single = card.rows.length === 1 ? (card.rows[0]?.detail ?? '') : '';
+  detail.textContent = [card.title === card.textureId ? '' : card.textureId, single].filter(Boolean).join(' · ');
+  head.append(name, detail);
+  const built = card.rows.map((g) => buildRow(g, onPick, card.rows.length > 1));
   const training = document.createElement('small');
   training.className = 'training';
   training.setAttribute('aria-hidden', 'true');
-  el.append(img, head, row, training);
-  return { el, options, models: group.models, training };
+  el.append(img, head, ...built.map((b) => b.el), training);
+  return { el, rows: built.map((b) => b.row), training };
 }
 
-export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], onPick: (id: string) => void): Picker {
-  const cards = groups.map((g, i) => buildCard(g, i, onPick));
-  const all = cards.flatMap((c) => c.options);
+export function createPicker(list: HTMLElement, textures: readonly TextureCard[], onPick: (id: string) => void): Picker {
+  const cards = textures.map((g, i) => buildCard(g, i, onPick));
+  // Up and Down move between rows: a card's sizes, then the next card.
+  const rows = cards.flatMap((c) => c.rows);
+  const all = rows.flatMap((r) => r.options);
   list.replaceChildren(...cards.map((c) => c.el));
   const listeners = new AbortController();
   const { signal } = listeners;
@@ -91,11 +115,11 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
     setTabStop(target);
     target.focus();
   };
-  /** The option of card `ci` for the solver of `from`, else at the same position (clamped). */
-  const inCard = (ci: number, from: HTMLButtonElement, pos: number): HTMLButtonElement | undefined => {
-    const card = cards[ci];
-    if (!card) return undefined;
-    return card.options.find((b) => b.dataset['solver'] && b.dataset['solver'] === from.dataset['solver']) ?? card.options[Math.min(pos, card.options.length - 1)];
+  /** The option of row `ri` for the solver of `from`, else at the same position (clamped). */
+  const inRow = (ri: number, from: HTMLButtonElement, pos: number): HTMLButtonElement | undefined => {
+    const row = rows[ri];
+    if (!row) return undefined;
+    return row.options.find((b) => b.dataset['solver'] && b.dataset['solver'] === from.dataset['solver']) ?? row.options[Math.min(pos, row.options.length - 1)];
   };
 
   const onFocus = (e: FocusEvent): void => {
@@ -110,12 +134,12 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
       if (!current) return;
       const i = all.indexOf(current);
       if (i < 0) return;
-      const ci = cards.findIndex((c) => c.options.includes(current));
-      const pos = cards[ci]?.options.indexOf(current) ?? 0;
+      const ri = rows.findIndex((r) => r.options.includes(current));
+      const pos = rows[ri]?.options.indexOf(current) ?? 0;
       if (e.key === 'ArrowRight') focus(all[Math.min(all.length - 1, i + 1)]);
       else if (e.key === 'ArrowLeft') focus(all[Math.max(0, i - 1)]);
-      else if (e.key === 'ArrowDown') focus(inCard(ci + 1, current, pos));
-      else if (e.key === 'ArrowUp') focus(inCard(ci - 1, current, pos));
+      else if (e.key === 'ArrowDown') focus(inRow(ri + 1, current, pos));
+      else if (e.key === 'ArrowUp') focus(inRow(ri - 1, current, pos));
       else if (e.key === 'Home') focus(all[0]);
       else if (e.key === 'End') focus(all[all.length - 1]);
       else if (e.key === ' ' || e.key === 'Enter') {
@@ -132,12 +156,15 @@ export function createPicker(list: HTMLElement, groups: readonly ModelGroup[], o
   return {
     select(id: string): void {
       for (const c of cards) {
-        const k = c.models.findIndex((m) => m.id === id);
+        const models = c.rows.flatMap((r) => r.models);
+        const k = models.findIndex((m) => m.id === id);
         c.el.toggleAttribute('data-selected', k >= 0);
-        c.options.forEach((b, j) => {
-          b.setAttribute('aria-selected', String(j === k));
-        });
-        const shown = c.models[k] ?? c.models[0];
+        for (const r of c.rows) {
+          r.options.forEach((b, j) => {
+            b.setAttribute('aria-selected', String(r.models[j]?.id === id));
+          });
+        }
+        const shown = models[k] ?? models[0];
         c.training.textContent = shown ? trainingSummary(shown) : '';
       }
       // The tab stop follows the selection unless the user is moving through the list.

@@ -3,7 +3,7 @@ import { isSolverName, type LoadedModel, loadModel, ModelFetchError, resolveFile
 import type { DemoApp } from './app.js';
 import { pickModel } from './controls.js';
 import { deriveGroup, type ManifestEntry } from './manifest.js';
-import { groupModels } from './model-groups.js';
+import { groupModels, textureCards } from './model-groups.js';
 import { createPicker } from './picker.js';
 import { droppedFiles, type GivenFile, givenFilesFetch, givenModels, inputFiles, LOCAL_FILES_ORIGIN, UserModelError } from './user-files.js';
 
@@ -81,7 +81,7 @@ async function addCandidates(app: DemoApp, candidates: readonly Candidate[]): Pr
   if (added.length > 0) {
     app.models.push(...added);
     app.picker?.destroy();
-    app.picker = createPicker(app.ui.modelList, groupModels(app.models), (id) => pickModel(app, id));
+    app.picker = createPicker(app.ui.modelList, textureCards(groupModels(app.models)), (id) => pickModel(app, id));
     app.picker.select(app.state.model);
     const first = added[0];
     if (first) pickModel(app, first.id);

@@ -183,3 +183,22 @@ test('the training image beside the grown texture: a toggle, in the link, at the
   await expect(page.locator('#panel-target')).toBeHidden();
   expect(new URL(page.url()).searchParams.get('target')).toBeNull();
 });
+
+test('one card per texture: its sizes and noise levels are rows inside it, Up and Down move between them', async ({ page }) => {
+  const manifest = JSON.parse(readFileSync('public/models/manifest.json', 'utf8')) as { models: { id: string; texture: string; group: string }[] };
+  const textures = new Set(manifest.models.map((m) => m.texture));
+  const bubbly = new Set(manifest.models.filter((m) => m.texture === 'bubbly_0101.jpg').map((m) => m.group));
+  await page.goto('/index.html?backend=cpu&size=32&paused=1');
+  await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
+  await expect(page.locator('.model-group')).toHaveCount(textures.size);
+  const card = page.locator('.model-group', { has: page.locator('strong', { hasText: /^Bubbly$/ }) });
+  await expect(card.locator('.solvers')).toHaveCount(bubbly.size);
+  await expect(card.locator('.variant')).toHaveText([...bubbly].map((g) => g.split(' · ').slice(1).join(' · ')));
+  // From the first row's RK4 down to the next row's RK4.
+  const rows = card.locator('.solvers');
+  await rows.nth(0).getByRole('option', { name: /^RK4,/ }).focus();
+  await page.keyboard.press('ArrowDown');
+  const focused = page.locator('.model:focus');
+  await expect(focused).toHaveAttribute('data-solver', 'rk4');
+  expect(await rows.nth(1).locator('.model:focus').count()).toBe(1);
+});

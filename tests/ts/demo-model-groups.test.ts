@@ -1,9 +1,11 @@
 import { describe, expect, it } from 'vitest';
 import { deriveGroup, ManifestError, parseManifest } from '../../apps/demo/manifest.js';
-import { groupModels, optionLabels, trainingSummary } from '../../apps/demo/model-groups.js';
+import { groupModels, modelTitle, optionLabels, textureCards, trainingSummary } from '../../apps/demo/model-groups.js';
+import { textureName } from '../../apps/demo/names.js';
 
-// The demo's manifest parsing and the picker's grouping: one card per texture, size and
-// noise level, its models in tableau order; manifests without the grouping keys still load.
+// The demo's manifest parsing and the picker's grouping: a group per texture, size and noise
+// level, its models in tableau order, and a card per texture holding its groups as rows;
+// manifests without the grouping keys still load.
 
 const BASE = new URL('http://localhost/models/manifest.json');
 
@@ -56,12 +58,36 @@ describe('demo manifest and model groups', () => {
     );
     const groups = groupModels(models);
     expect(groups.map((g) => g.key)).toEqual(['dotted_0201 · 64 px · noise 0.15', 'bubbly_0101 · 128 px · noise 1', 'bubbly_0101 · 64 px · noise 0.15']);
-    expect(groups.map((g) => g.title)).toEqual(['dotted_0201', 'bubbly_0101', 'bubbly_0101']);
+    expect(groups.map((g) => g.title)).toEqual(['Dotted', 'Bubbly', 'Bubbly']);
+    expect(groups.map((g) => g.textureId)).toEqual(['dotted_0201', 'bubbly_0101', 'bubbly_0101']);
     expect(groups[0]?.detail).toBe('64 px · noise 0.15');
     expect(groups[0]?.models.map((m) => m.solver)).toEqual(['euler', 'heun', 'rk4']);
     expect(groups[1]?.models.map((m) => m.id)).toEqual(['bubbly_0101-euler', 'bubbly_0101-rk4']);
     expect(groups[0]?.thumbnail).toBe('http://localhost/models/dotted_0201-rk4-64px/target.png');
     expect(groups[0] && optionLabels(groups[0])).toEqual(['Euler', 'Heun', 'RK4']);
+  });
+
+  it("one card per texture, its groups as rows in the manifest's order; a user's model keeps its own card", () => {
+    const models = parseManifest(
+      { version: 1, models: [...zoo('dotted_0201'), entry('bubbly_0101-rk4', 'rk4', { image_size: 128, noise_level: 1 }), ...zoo('bubbly_0101')] },
+      BASE,
+    );
+    const yours = { ...(models[0] as (typeof models)[number]), id: 'user-1', group: 'dotted_0201 · yours', userSupplied: true as const };
+    const cards = textureCards(groupModels([...models, yours]));
+    expect(cards.map((c) => [c.title, c.rows.map((r) => r.key)])).toEqual([
+      ['Dotted', ['dotted_0201 · 64 px · noise 0.15']],
+      ['Bubbly', ['bubbly_0101 · 128 px · noise 1', 'bubbly_0101 · 64 px · noise 0.15']],
+      ['dotted_0201', ['dotted_0201 · yours']],
+    ]);
+    expect(cards[1]?.thumbnail).toBe('http://localhost/models/bubbly_0101-rk4/target.png');
+  });
+
+  it('readable names: the texture without its dataset number, the model with its training solver and size', () => {
+    expect(['bubbly_0101', 'honeycombed_0061', 'flames', 'banded_0037', ''].map(textureName)).toEqual(['Bubbly', 'Honeycombed', 'Flames', 'Banded', '']);
+    const [m] = parseManifest({ version: 1, models: zoo('bubbly_0101').slice(0, 1) }, BASE);
+    expect(m && modelTitle(m)).toBe('Bubbly · RK4-trained · 64 px');
+    const [old] = parseManifest({ version: 1, models: [entry('x', 'nope', { texture: undefined, name: 'my model' })] }, BASE);
+    expect(old && modelTitle(old)).toBe('my model · training solver unknown');
   });
 
   it('labels: unknown solvers last, dt when not 1, numbers where two would read the same', () => {
