@@ -107,7 +107,7 @@ function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEv
     document.body.dataset['recoveries'] = String(app.recovery.count);
     const from = e.restoredStep === undefined ? ' from the seed' : ` from the state at step ${e.restoredStep}`;
     setStatus(app, `Recovered from a GPU device loss${from}: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
-  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? 'Running on the CPU engine' : 'Running on WebGPU', e.backend === 'cpu' ? 'cpu' : 'info');
+  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? `Running on the CPU: ${e.reason}` : `Running on WebGPU: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
 }
 
 /** The panels' loading line while a model's files arrive (undefined: none). */

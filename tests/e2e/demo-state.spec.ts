@@ -118,7 +118,7 @@ test("what runs is named: each panel's caption and the page's title give the mod
   await expect(page.locator('#model-b')).toHaveText('Bubbly · RK4-trained');
   await expect(page.locator('#label-b')).toHaveText('euler · dt 1');
   await expect(page).toHaveTitle('Bubbly · RK4-trained · Noise-NCA solver lab');
-  await expect(page.locator('#status')).toHaveText('Running on the CPU engine');
+  await expect(page.locator('#status')).toHaveText('Running on the CPU: CPU engine (onnxruntime-web wasm), as selected');
   await expect(page.locator('#engine-summary')).toHaveText(/^CPU engine \(wasm\) · (one thread|\d threads)$/);
   await expect(page.locator('#engine-info')).toBeHidden();
   await page.locator('#engine-summary').click();
