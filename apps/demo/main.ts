@@ -1,5 +1,6 @@
 import { createApp, current, type DemoApp, enqueue, setStatus } from './app.js';
 import { pickModel, wireControls } from './controls.js';
+import { wireCopyLink } from './copy-link.js';
 import { installHook } from './hook.js';
 import { wireKeyboard } from './keyboard.js';
 import { loadManifest } from './manifest.js';
@@ -20,6 +21,7 @@ async function start(app: DemoApp): Promise<void> {
   wireControls(app);
   wireKeyboard(app);
   wireRecorder(app);
+  wireCopyLink(app);
   const { state } = app;
   try {
     app.models = await loadManifest(state.manifest);

@@ -37,6 +37,8 @@ export function findUi() {
     record: $<HTMLButtonElement>('record'),
     recordTime: $<HTMLOutputElement>('record-time'),
     recordStatus: $<HTMLParagraphElement>('record-status'),
+    copyLink: $<HTMLButtonElement>('copy-link'),
+    copyLinkStatus: $<HTMLParagraphElement>('copy-link-status'),
     modelFiles: $<HTMLInputElement>('model-files'),
     modelFolder: $<HTMLInputElement>('model-folder'),
     modelUrlForm: $<HTMLFormElement>('model-url-form'),

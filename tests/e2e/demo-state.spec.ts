@@ -202,3 +202,19 @@ test('one card per texture: its sizes and noise levels are rows inside it, Up an
   await expect(focused).toHaveAttribute('data-solver', 'rk4');
   expect(await rows.nth(1).locator('.model:focus').count()).toBe(1);
 });
+
+test('Copy link puts the current view in the clipboard; without clipboard access it says where the link is', async ({ page, context }) => {
+  await context.grantPermissions(['clipboard-read', 'clipboard-write']);
+  await openDemo(page, { model: 'dotted_0201-rk4', backend: 'cpu', size: 32, seed: 7, paused: 1, compare: 1, solver2: 'heun' });
+  await page.locator('#copy-link').click();
+  await expect(page.locator('#copy-link-status')).toHaveText('Link copied: it opens this view.');
+  const copied = await page.evaluate(() => navigator.clipboard.readText());
+  expect(copied).toBe(page.url());
+  expect(new URL(copied).searchParams.get('solver2')).toBe('heun');
+  // A browser that refuses.
+  await page.evaluate(() => {
+    Object.defineProperty(navigator.clipboard, 'writeText', { value: () => Promise.reject(new Error('denied')) });
+  });
+  await page.locator('#copy-link').click();
+  await expect(page.locator('#copy-link-status')).toHaveText('The link could not be copied (denied); the address bar holds it.');
+});
