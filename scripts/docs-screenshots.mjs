@@ -21,6 +21,13 @@ await demoAt('model=honeycombed_0061-rk4&seed=1&compare=1&solver=rk4&solver2=eul
 await demoAt('model=banded_0037-rk4-64px&seed=1&compare=1&solver=dopri5&solver2=euler', 200, 'docs/screenshots/demo-compare-dopri5-vs-euler.png');
 // The perception aligned on the polar field: the banded texture's bands become rings around the centre.
 await demoAt('model=banded_0037-heun-128px&seed=1&alignment=polar', 300, 'docs/screenshots/demo-polar.png');
+// A phone (390 x 844): the texture on the first screen, the picker a row of cards below it.
+const phone = await browser.newPage({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2 });
+await phone.goto(`${base}/?model=honeycombed_0061-rk4-128px&seed=1&zoom=2&stop=200`);
+await phone.waitForSelector('body[data-ready="1"]', { timeout: 60_000 });
+await phone.waitForFunction(() => document.body.dataset.steps === '200' && document.body.dataset.playing === '0', null, { timeout: 120_000 });
+await phone.screenshot({ path: 'docs/screenshots/demo-phone.png' });
+await phone.close();
 // The example page: wait for the Euler widget's diverged state, then pause the other.
 await page.goto(`${base}/examples/two-widgets.html`);
 await page.waitForFunction(() => document.querySelector('#right')?.getAttribute('state') === 'diverged' && document.querySelector('#left')?.steps >= 150, null, {
@@ -29,4 +36,4 @@ await page.waitForFunction(() => document.querySelector('#right')?.getAttribute(
 await page.evaluate(() => document.querySelector('#left')?.setAttribute('paused', ''));
 await page.screenshot({ path: 'docs/screenshots/two-widgets.png' });
 await browser.close();
-console.log('wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, demo-polar.png, two-widgets.png');
+console.log('wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, demo-polar.png, demo-phone.png, two-widgets.png');

@@ -107,7 +107,18 @@ function ready(app: DemoApp, player: Player<HTMLCanvasElement>, e: PlayerReadyEv
     document.body.dataset['recoveries'] = String(app.recovery.count);
     const from = e.restoredStep === undefined ? ' from the seed' : ` from the state at step ${e.restoredStep}`;
     setStatus(app, `Recovered from a GPU device loss${from}: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
-  } else if (!app.lastError) setStatus(app, e.backend === 'cpu' ? `Running on the CPU: ${e.reason}` : `Running on WebGPU: ${e.reason}`, e.backend === 'cpu' ? 'cpu' : 'info');
+  } else if (!app.lastError) setStatus(app, runningLine(e), e.backend === 'cpu' ? 'cpu' : 'info');
+}
+
+/**
+ * The status line's short form of the engine choice: its cause's first clause ("the WebGPU
+ * adapter (google / swiftshader) is a software fallback"); the whole reason is under "engine".
+ */
+function runningLine(e: PlayerReadyEvent): string {
+  if (e.backend === 'webgpu') return `Running on the ${e.reason}`;
+  const colon = e.reason.indexOf(': ');
+  const cause = colon < 0 ? '' : (e.reason.slice(colon + 2).split(/[,;] /)[0] ?? '');
+  return cause ? `Running on the CPU engine: ${cause}` : 'Running on the CPU engine';
 }
 
 /** The panels' loading line while a model's files arrive (undefined: none). */

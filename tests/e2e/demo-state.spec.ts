@@ -118,7 +118,7 @@ test("what runs is named: each panel's caption and the page's title give the mod
   await expect(page.locator('#model-b')).toHaveText('Bubbly · RK4-trained');
   await expect(page.locator('#label-b')).toHaveText('euler · dt 1');
   await expect(page).toHaveTitle('Bubbly · RK4-trained · Noise-NCA solver lab');
-  await expect(page.locator('#status')).toHaveText('Running on the CPU: CPU engine (onnxruntime-web wasm), as selected');
+  await expect(page.locator('#status')).toHaveText('Running on the CPU engine');
   await expect(page.locator('#engine-summary')).toHaveText(/^CPU engine \(wasm\) · (one thread|\d threads)$/);
   await expect(page.locator('#engine-info')).toBeHidden();
   await page.locator('#engine-summary').click();
@@ -217,4 +217,14 @@ test('Copy link puts the current view in the clipboard; without clipboard access
   });
   await page.locator('#copy-link').click();
   await expect(page.locator('#copy-link-status')).toHaveText('The link could not be copied (denied); the address bar holds it.');
+});
+
+test("the status line gives the engine choice's cause in one clause; the whole reason is under engine", async ({ page }) => {
+  // backend auto on SwiftShader: the CPU engine, because the adapter is a software fallback.
+  await openDemo(page, { model: 'bubbly_0101-rk4', size: 32, seed: 7, paused: 1 });
+  await expect(page.locator('#status')).toHaveText(/^Running on the CPU engine: the WebGPU adapter \(.+\) is a software fallback$/);
+  await expect(page.locator('#engine-info')).toContainText('where the CPU engine is faster; choose WebGPU to use it anyway');
+  await openDemo(page, { model: 'bubbly_0101-rk4', size: 32, seed: 7, paused: 1, backend: 'webgpu' });
+  await expect(page.locator('#status')).toHaveText(/^Running on the WebGPU engine on .+/);
+  await expect(page.locator('#engine-summary')).toHaveText('WebGPU engine');
 });
