@@ -153,6 +153,9 @@ export function createPicker(list: HTMLElement, textures: readonly TextureCard[]
     { signal },
   );
 
+  /** The model whose card was last scrolled into view (a hidden list has no layout to scroll). */
+  let kept: string | undefined;
+
   return {
     select(id: string): void {
       for (const c of cards) {
@@ -170,8 +173,12 @@ export function createPicker(list: HTMLElement, textures: readonly TextureCard[]
       // The tab stop follows the selection unless the user is moving through the list.
       const selected = all.find((b) => b.dataset['id'] === id) ?? all[0];
       if (selected && !list.contains(document.activeElement)) setTabStop(selected);
+      // Once per selection, not on every control change, which would undo a user's scrolling through the list.
       const card = cards.find((c) => c.el.hasAttribute('data-selected'));
-      if (card) keepInView(card.el);
+      if (card && kept !== id && card.el.getClientRects().length > 0) {
+        keepInView(card.el);
+        kept = id;
+      }
     },
     destroy(): void {
       listeners.abort();

@@ -161,6 +161,13 @@ test('the selected card is kept in view in the picker column, without scrolling 
   await expect(card).toBeInViewport({ ratio: 0.9 });
   expect(await page.evaluate(() => window.scrollY)).toBe(0);
   expect(await page.locator('#models').evaluate((m) => m.scrollTop)).toBeGreaterThan(0);
+  // A user who scrolls the list back up keeps it there when another control changes.
+  await page.locator('#models').evaluate((m) => {
+    m.scrollTop = 0;
+  });
+  await setRange(page, '#dt', Math.log10(0.5));
+  await idle(page);
+  expect(await page.locator('#models').evaluate((m) => m.scrollTop)).toBe(0);
 });
 
 test('the training image beside the grown texture: a toggle, in the link, at the panels size', async ({ page }) => {
