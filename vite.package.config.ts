@@ -17,7 +17,7 @@ export default defineConfig({
     lib: { entry: { index: 'src/index.ts', widget: 'apps/widget/index.ts' }, formats: ['es'] },
     rollupOptions: {
       external: [/^onnxruntime-web(\/|$)/, /^@noble\/hashes(\/|$)/],
-      // The runtime's modules in one chunk both entries import (named for what it is).
+      // Every runtime module in one chunk, the runtime entry itself (index.js), which the widget entry imports.
       output: { manualChunks: (id) => (id.includes('/src/') ? 'runtime' : undefined), chunkFileNames: '[name].js' },
     },
   },
