@@ -105,14 +105,29 @@ def _run_dask(jobs: Sequence[Job[R]], scheduler: str, workers: int, connect_time
             raise JobRunnerError(f"the Dask scheduler {where} went away in the middle of the run ({type(e).__name__}); {RERUN}") from None
 
     if scheduler == "local":
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-            return gather(client, "of the LocalCluster")
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        try:
+            with Client(cluster) as client:
+                return gather(client, "of the LocalCluster")
+        finally:
+            _close_cluster(cluster)
     try:
         client = Client(scheduler, timeout=f"{connect_timeout}s")
     except OSError as e:
         raise JobRunnerError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({e})") from None
     with client:
         return gather(client, f"at {scheduler}")
+
+
+def _close_cluster(cluster) -> None:
+    """Closes a LocalCluster whose run has ended, one way or the other. Its close can fail when a
+    nanny is still restarting a worker that just died ("AssertionError: can only join a started
+    process", from the nanny's kill): that must not replace the run's outcome, which is known by
+    now, so the failure is dropped; the worker processes are the cluster's children and end with it."""
+    try:
+        cluster.close()
+    except Exception:  # noqa: BLE001 (any teardown failure of distributed's, see above)
+        _quiet_dask_logs()
 
 
 def _quiet_dask_logs() -> None:
