@@ -8,6 +8,7 @@ interface Entry {
   id: string;
   path: string;
   group: string;
+  texture: string;
   solver: string;
   iterations: number;
   thumbnail: string;
@@ -23,8 +24,9 @@ test('the default page opens on a bundled model, fetches only its files and grow
   await page.goto('/?size=64&seed=1&stop=60');
   await expect(page.locator('body')).toHaveAttribute('data-ready', '1', { timeout: 60_000 });
   const manifest = (await (await page.request.get('/models/manifest.json')).json()) as { models: Entry[] };
-  // One card per group (texture, size, noise level), one button per model.
-  await expect(page.locator('.model-group')).toHaveCount(new Set(manifest.models.map((m) => m.group)).size);
+  // One card per texture, a row per group (texture, size, noise level), one button per model.
+  await expect(page.locator('.model-group')).toHaveCount(new Set(manifest.models.map((m) => m.texture)).size);
+  await expect(page.locator('.model-group .solvers')).toHaveCount(new Set(manifest.models.map((m) => m.group)).size);
   await expect(page.locator('.model')).toHaveCount(manifest.models.length);
   const first = manifest.models[0];
   await expect(page.locator('.model[aria-selected="true"]')).toHaveAttribute('data-id', first?.id ?? '');
