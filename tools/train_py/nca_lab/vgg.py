@@ -25,10 +25,9 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-
-from dataclasses import dataclass
 from typing import Literal
 
 import torch
@@ -59,6 +58,23 @@ def build_vgg16_features() -> nn.Sequential:
             layers += [nn.Conv2d(in_ch, int(v), 3, padding=1), nn.ReLU(inplace=False)]
             in_ch = int(v)
     return nn.Sequential(*layers)
+
+
+def _style_shapes() -> dict[str, tuple[int, ...]]:
+    """The shape of every tensor of the layers the loss reads, from _LAYOUT (building the network
+    for them would draw from torch's RNG, and shift the stream of the run that checks a file)."""
+    shapes: dict[str, tuple[int, ...]] = {}
+    index, in_ch = 0, 3
+    for v in _LAYOUT:
+        if index > max(STYLE_LAYERS):
+            break
+        if v == "M":
+            index += 1
+            continue
+        shapes[f"{index}.weight"] = (int(v), in_ch, 3, 3)
+        shapes[f"{index}.bias"] = (int(v),)
+        index, in_ch = index + 2, int(v)  # the conv and its ReLU
+    return shapes
 
 
 def _conv_indices() -> list[int]:
@@ -159,13 +175,13 @@ def _features_of(raw: object, where: str) -> dict[str, torch.Tensor]:
         raise ValueError(f"{where} is not a state dict of tensors")
     prefixed = any(k.startswith("features.") for k in raw)
     state = {k.removeprefix("features."): v for k, v in raw.items() if k.startswith("features.") or not prefixed}
-    want = _style_part(build_vgg16_features().state_dict())
-    for key, tensor in want.items():
+    want = _style_shapes()
+    for key, shape in want.items():
         got = state.get(key)
         if got is None:
             raise ValueError(f"{where} lacks the VGG16 tensor {'features.' if prefixed else ''}{key}; expected torchvision's vgg16 layout")
-        if got.shape != tensor.shape:
-            raise ValueError(f"{where}: {key} has shape {list(got.shape)}, VGG16's is {list(tensor.shape)}")
+        if tuple(got.shape) != shape:
+            raise ValueError(f"{where}: {key} has shape {list(got.shape)}, VGG16's is {list(shape)}")
         if not torch.isfinite(got).all():
             raise ValueError(f"{where}: {key} holds non-finite values")
     return {k: state[k].float() for k in want}

@@ -51,6 +51,13 @@ def test_a_state_dict_file_is_read_in_torchvisions_convention(features, torchvis
     assert not torch.allclose(VGGFeatures(weights.state, "caffe")(rgb)[0], got[0])
 
 
+def test_reading_a_file_draws_nothing_from_torchs_rng(torchvision_file):
+    # A lone run and a batched one must see the same stream (training_run.ModelRun).
+    before = torch.get_rng_state()
+    load_vgg_weights(str(torchvision_file))
+    assert torch.equal(torch.get_rng_state(), before)
+
+
 def test_a_features_only_state_dict_is_read_too(features, tmp_path):
     path = tmp_path / "features.pt"
     torch.save(features, path)  # as vgg16().features.state_dict() saves: N.weight
