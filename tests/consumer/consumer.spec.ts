@@ -6,23 +6,26 @@ import { captureErrors, stateAutocorrelation } from '../e2e/helpers.js';
 // both engines, the runtime API draws into the page's canvas, onnxruntime-web's .wasm can come
 // from a folder the site chooses, and the standalone module works from one script tag.
 
-interface Grown {
-  state: string;
-  backend: string | undefined;
-  steps: number;
-  correlation: number;
-}
-
-/** Waits until the widget has run `steps` steps, then reads its state back. */
-async function grown(page: Page, selector: string, steps = 40): Promise<Grown> {
+/**
+ * The widget at `selector` runs on `backend` and, past 40 steps, has grown a texture: its RGB
+ * channels are spatially correlated (noise: about 0).
+ */
+async function expectGrown(page: Page, selector: string, backend: 'webgpu' | 'cpu'): Promise<void> {
   const el = page.locator(selector);
   await expect(el).toHaveAttribute('state', 'running');
-  await expect.poll(() => el.evaluate((w) => (w as HTMLElement & { steps: number }).steps), { timeout: 90_000 }).toBeGreaterThan(steps);
+  await expect.poll(() => el.evaluate((w) => (w as HTMLElement & { steps: number }).steps), { timeout: 90_000 }).toBeGreaterThan(40);
   const read = await el.evaluate(async (w) => {
-    const x = w as HTMLElement & { state: string; steps: number; engine: { backend: string; width: number; height: number; readState(): Promise<Float32Array> } };
-    return { state: x.state, backend: x.engine.backend, steps: x.steps, values: Array.from(await x.engine.readState()), width: x.engine.width, height: x.engine.height };
+    const e = (w as HTMLElement & { engine: { backend: string; width: number; height: number; readState(): Promise<Float32Array> } }).engine;
+    return { backend: e.backend, values: Array.from(await e.readState()), width: e.width, height: e.height };
   });
-  return { state: read.state, backend: read.backend, steps: read.steps, correlation: stateAutocorrelation(read.values, read.width, read.height) };
+  expect(read.backend, selector).toBe(backend);
+  expect(stateAutocorrelation(read.values, read.width, read.height), selector).toBeGreaterThan(0.3);
+}
+
+/** Both of index.html's widgets, the WebGPU one and the CPU one, grow the texture. */
+async function expectBothEnginesGrow(page: Page): Promise<void> {
+  await expectGrown(page, '#gpu', 'webgpu');
+  await expectGrown(page, '#cpu', 'cpu');
 }
 
 /** The URLs of every .wasm the page fetched. */
@@ -38,15 +41,8 @@ test('the widget from the package grows the texture on WebGPU and on the CPU, an
   const errors = captureErrors(page);
   const wasm = wasmRequests(page);
   await page.goto('/index.html');
-  // A bubbly texture under its training solver: the noise becomes spatially correlated (noise: ~0).
-  for (const [id, backend] of [
-    ['#gpu', 'webgpu'],
-    ['#cpu', 'cpu'],
-  ] as const) {
-    const g = await grown(page, id);
-    expect(g.backend, id).toBe(backend);
-    expect(g.correlation, id).toBeGreaterThan(0.3);
-  }
+  // A bubbly texture under its training solver.
+  await expectBothEnginesGrow(page);
   await expect(page.locator('#api-result')).toHaveText('ok cpu 24 steps, rk4-trained');
   // The canvas the API drew into is not blank: its pixels vary.
   const spread = await page.locator('#api').evaluate((c) => {
@@ -70,9 +66,7 @@ test("setCpuWasmLocation: onnxruntime-web's .wasm is fetched from the folder the
   const errors = captureErrors(page);
   const wasm = wasmRequests(page);
   await page.goto('/hosted.html');
-  const g = await grown(page, '#cpu');
-  expect(g.backend).toBe('cpu');
-  expect(g.correlation).toBeGreaterThan(0.3);
+  await expectGrown(page, '#cpu', 'cpu');
   expect(wasm).toEqual(['/ort-hosted/ort-wasm-simd-threaded.wasm']);
   expect(errors).toEqual([]);
 });
@@ -93,14 +87,7 @@ test('setCpuWasmLocation at a folder without the .wasm: the widget says the serv
 test("the project's dev server (onnxruntime-web excluded from pre-bundling, as docs/npm-package.md says): both engines grow the texture", async ({ page }) => {
   const errors = captureErrors(page);
   await page.goto(`http://127.0.0.1:${process.env['CONSUMER_DEV_PORT'] ?? 4176}/index.html`);
-  for (const [id, backend] of [
-    ['#gpu', 'webgpu'],
-    ['#cpu', 'cpu'],
-  ] as const) {
-    const g = await grown(page, id);
-    expect(g.backend, id).toBe(backend);
-    expect(g.correlation, id).toBeGreaterThan(0.3);
-  }
+  await expectBothEnginesGrow(page);
   await expect(page.locator('#api-result')).toHaveText('ok cpu 24 steps, rk4-trained');
   expect(errors).toEqual([]);
 });
@@ -109,9 +96,7 @@ test('the standalone module by one script tag, its onnxruntime-web beside it', a
   const errors = captureErrors(page);
   const wasm = wasmRequests(page);
   await page.goto('/standalone.html');
-  const g = await grown(page, '#cpu');
-  expect(g.backend).toBe('cpu');
-  expect(g.correlation).toBeGreaterThan(0.3);
+  await expectGrown(page, '#cpu', 'cpu');
   expect(wasm).toHaveLength(1);
   expect(wasm[0]).toMatch(/^\/noise-nca\/ort-wasm-simd-threaded-[\w-]+\.wasm$/);
   expect(errors).toEqual([]);
