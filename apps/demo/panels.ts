@@ -121,7 +121,7 @@ function runningLine(e: PlayerReadyEvent): string {
   return cause ? `Running on the CPU engine: ${cause}` : 'Running on the CPU engine';
 }
 
-/** The panels' loading line while a model's files arrive (undefined: none). */
+/** The panels' loading line while a model's files arrive (undefined: none); the status line announces the load to a screen reader, this only shows it. */
 function showLoading(app: DemoApp, text: string | undefined): void {
   app.ui.loading.hidden = text === undefined;
   app.ui.loadingText.textContent = text ?? '';
