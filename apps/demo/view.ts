@@ -47,11 +47,6 @@ export function showAdaptive(app: DemoApp): void {
 export function showPanels(app: DemoApp): void {
   const { ui } = app;
   ui.panelB.hidden = !app.state.compare;
-  const entry = current(app);
-  const title = entry ? modelTitle(entry) : '';
-  for (const el of ui.modelLabels) el.textContent = title;
-  document.title = title ? `${title} · Noise-NCA solver lab` : 'Noise-NCA solver lab';
-  showTarget(app, entry);
   for (const [i, p] of app.panels.entries()) {
     const label = ui.labels[i];
     if (label) label.textContent = adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
@@ -65,6 +60,15 @@ export function showPanels(app: DemoApp): void {
       p.canvas.title = p.diverged ? 'diverged: click to restart from the seed' : '';
     }
   }
+}
+
+/** The model's name in the captions and the title, and its training image: after a control or model change, not every frame as showPanels. */
+function showModel(app: DemoApp): void {
+  const entry = current(app);
+  const title = entry ? modelTitle(entry) : '';
+  for (const el of app.ui.modelLabels) el.textContent = title;
+  document.title = title ? `${title} · Noise-NCA solver lab` : 'Noise-NCA solver lab';
+  showTarget(app, entry);
 }
 
 /** The training image beside the grown texture when asked for, at the panels' size (fetched once per model, through the capped fetch). */
@@ -127,6 +131,7 @@ export function syncControls(app: DemoApp): void {
   showDtApplies(ui.dt2, ui.dt2Hint, adaptiveOf(app, 1));
   app.picker?.select(state.model);
   showPlaying(app);
+  showModel(app);
   showPanels(app);
   syncPlayer(app);
   updateUrl(app);
