@@ -67,6 +67,14 @@ export class LegacyCpuBackend implements EngineBackend {
     this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
   }
 
+  /** The legacy engine predates blending: the bench never asks for it, and a caller that does is told so. */
+  setBlendPartner(partner: unknown): Promise<void> {
+    return partner === undefined ? Promise.resolve() : Promise.reject(new EngineConfigError('blend', 'the legacy bench engine cannot blend two models'));
+  }
+
+  /** Without a partner the amount changes nothing (EngineCore sets the default at creation). */
+  setBlendAmount(_amount: ScalarOrMap): void {}
+
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {
     await runSteps(this.plan, n, this.stepBackend());
     return check ? findDivergence(this.state, this.grid.divergenceBound) : null;

@@ -3,11 +3,13 @@ import type { EngineBackend } from '../engine/engine-core.js';
 import { seededState } from '../engine/noise.js';
 import { expandPositive, type ScalarOrMap } from '../engine/params.js';
 import { stateToRgba } from '../engine/render-rgba.js';
-import { EngineConfigError } from '../errors.js';
+import { EngineConfigError, OnnxMissingError } from '../errors.js';
+import type { LoadedModel } from '../load/load.js';
 import type { FirstStage } from '../solvers/adaptive.js';
 import { runAttempt, runSteps, type StepBackend, type StepOp, type StepPlan } from '../solvers/solver.js';
+import type { BlendedOrtField } from './blended-field.js';
 import { combineInto, errorNorm, findDivergence } from './cpu-math.js';
-import type { OrtField } from './ort-field.js';
+import { OrtField } from './ort-field.js';
 
 export interface CpuGrid {
   readonly channels: number;
@@ -34,7 +36,7 @@ export class CpuBackend implements EngineBackend {
   private dtMap!: Float32Array;
 
   constructor(
-    private readonly field: OrtField,
+    private readonly field: BlendedOrtField,
     private readonly grid: CpuGrid,
   ) {
     this.plane = grid.width * grid.height;
@@ -65,6 +67,21 @@ export class CpuBackend implements EngineBackend {
   setAngle(angle: ScalarOrMap): void {
     // A scalar stays a [1,1,1,1] tensor (the graph broadcasts it); a map is already a float32 copy.
     this.field.setAngle(typeof angle === 'number' ? Float32Array.of(angle) : angle);
+  }
+
+  checkBlendPartner(partner: LoadedModel): void {
+    if (!partner.onnx) throw new OnnxMissingError(`the partner model ${partner.model.name} has no field.onnx, which the CPU engine needs to blend it`);
+  }
+
+  setBlendPartner(partner: LoadedModel | undefined): Promise<void> {
+    const { channels, height, width } = this.grid;
+    const onnx = partner?.onnx;
+    // checkBlendPartner has refused a partner without field.onnx; the page's thread count holds for every session.
+    return this.field.setPartner(onnx && (() => OrtField.create(onnx, channels, height, width, this.field.threads.count)));
+  }
+
+  setBlendAmount(amount: ScalarOrMap): void {
+    this.field.setAmount(amount);
   }
 
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {

@@ -1,7 +1,8 @@
 import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../engine/engine.js';
-import { EngineCore } from '../engine/engine-core.js';
+import { EngineCore, startBlend } from '../engine/engine-core.js';
 import { checkGrid } from '../engine/params.js';
 import type { NcaModel } from '../model/model.js';
+import { BlendedOrtField } from './blended-field.js';
 import { CpuBackend } from './cpu-backend.js';
 import { type CpuThreads, OrtField } from './ort-field.js';
 
@@ -23,13 +24,16 @@ export class CpuEngine extends EngineCore {
   /** Creates the engine on the exported field.onnx bytes. */
   static async create(model: NcaModel, onnx: Uint8Array, options: EngineOptions): Promise<CpuEngine> {
     checkGrid(options.width, options.height);
-    const field = await OrtField.create(onnx, model.channels, options.height, options.width, options.cpuThreads);
+    const own = await OrtField.create(onnx, model.channels, options.height, options.width, options.cpuThreads);
+    const field = new BlendedOrtField(own, options.width * options.height);
+    let engine: CpuEngine;
     try {
       const grid = { channels: model.channels, width: options.width, height: options.height, noiseLevel: model.noiseLevel };
-      return new CpuEngine(model, new CpuBackend(field, { ...grid, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND }), options, field.threads);
+      engine = new CpuEngine(model, new CpuBackend(field, { ...grid, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND }), options, own.threads);
     } catch (e) {
       await field.release();
       throw e;
     }
+    return startBlend(engine, options);
   }
 }

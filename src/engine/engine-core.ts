@@ -1,14 +1,15 @@
 import { EngineConfigError, EngineDestroyedError, ModelRangeError } from '../errors.js';
+import type { LoadedModel } from '../load/load.js';
 import type { NcaModel } from '../model/model.js';
 import { type AdaptiveBackend, advanceAdaptive, type FirstStage } from '../solvers/adaptive.js';
 import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type Tolerance } from '../solvers/controller.js';
 import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from '../solvers/pairs.js';
 import { planPair, planStep, type StepPlan } from '../solvers/solver.js';
 import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from '../solvers/tableaux.js';
-import type { DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
-import { DEFAULT_DIVERGENCE_BOUND } from './engine.js';
+import type { BlendOptions, BlendState, DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
+import { DEFAULT_BLEND_AMOUNT, DEFAULT_DIVERGENCE_BOUND } from './engine.js';
 import { Emitter } from './events.js';
-import { checkFinite, checkSeed, expandPositive, type ScalarOrMap, snapshot } from './params.js';
+import { checkFinite, checkSeed, checkUnitInterval, expandPositive, type ScalarOrMap, snapshot } from './params.js';
 
 /**
  * The model's training solver; Euler when the model does not say (an imported checkpoint).
@@ -20,6 +21,18 @@ export function defaultSolver(model: NcaModel): SolverName {
   if (s === undefined) return 'euler';
   if (!isSolverName(s)) throw new ModelRangeError('training.solver', `unknown solver ${JSON.stringify(s)}; expected one of ${SOLVER_NAMES.join(', ')}`);
   return s;
+}
+
+/** Installs options.blend on a new engine (a create function's last step); a failure destroys it. */
+export async function startBlend<E extends NcaEngine>(engine: E, options: EngineOptions): Promise<E> {
+  if (options.blend === undefined) return engine;
+  try {
+    await engine.setBlend(options.blend);
+  } catch (e) {
+    engine.destroy();
+    throw e;
+  }
+  return engine;
 }
 
 /**
@@ -59,6 +72,12 @@ export interface EngineBackend extends AdaptiveBackend {
   flush(): Promise<void>;
   /** Draws the current state into a canvas (outside the queue: it shows the latest state). */
   render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView): void;
+  /** Throws a typed error now when `partner` cannot be blended here (the CPU engine: no field.onnx); EngineCore has checked its channels. */
+  checkBlendPartner?(partner: LoadedModel): void;
+  /** Installs the partner model whose field is blended in (checked), or removes it (undefined). */
+  setBlendPartner(partner: LoadedModel | undefined): Promise<void>;
+  /** The partner's share: a validated scalar or H x W map of values in [0, 1]. */
+  setBlendAmount(amount: ScalarOrMap): void;
   /** Throws when the backend cannot run work any more (the GPU: device lost). */
   check(): void;
   /** Frees everything; `idle` resolves once queued work has finished. Called once. */
@@ -94,6 +113,8 @@ export abstract class EngineCore implements NcaEngine {
   private isDestroyed = false;
   private dtValue: ScalarOrMap = 1;
   private angleValue: ScalarOrMap = 0;
+  private blendPartner: NcaModel | null = null;
+  private blendAmountValue: ScalarOrMap = DEFAULT_BLEND_AMOUNT;
   private divergedLatch = false;
   private queue: Promise<unknown> = Promise.resolve();
   /** A setting that failed to apply in the queue; the next queued call reports it. */
@@ -129,6 +150,7 @@ export abstract class EngineCore implements NcaEngine {
     const angle = this.checkAngle(options.angle ?? 0);
     impl.setAngle(angle);
     this.angleValue = angle;
+    impl.setBlendAmount(this.blendAmountValue);
     impl.seed(this.seedValue);
   }
 
@@ -146,6 +168,9 @@ export abstract class EngineCore implements NcaEngine {
   }
   get angle(): ScalarOrMap {
     return snapshot(this.angleValue);
+  }
+  get blend(): BlendState | null {
+    return this.blendPartner && { model: this.blendPartner, amount: snapshot(this.blendAmountValue) };
   }
   get steps(): number {
     return this.stepCount;
@@ -264,6 +289,47 @@ export abstract class EngineCore implements NcaEngine {
     });
   }
 
+  /** Validated now; resolves once the partner is in place, after the work queued before it (a step in flight keeps the old field). */
+  setBlend(blend: BlendOptions | null): Promise<void> {
+    this.usable('setBlend');
+    const partner = blend?.model;
+    if (blend !== null && typeof partner?.model?.channels !== 'number') {
+      throw new EngineConfigError('blend', "model must be a loaded model, what loadModel returns ({ model, onnx }), not the model's JSON alone");
+    }
+    if (partner) {
+      const want = this.model.channels;
+      const got = partner.model.channels;
+      if (got !== want) throw new EngineConfigError('blend', `the partner model ${partner.model.name} has ${got} channels; this engine's model has ${want}`);
+      this.impl.checkBlendPartner?.(partner);
+    }
+    const amount = blend?.amount === undefined ? this.blendAmountValue : this.checkAmount(blend.amount);
+    this.blendPartner = partner?.model ?? null;
+    this.blendAmountValue = amount;
+    const wanted = this.blendPartner;
+    return this.enqueue(async () => {
+      this.first = 'none';
+      try {
+        await this.impl.setBlendPartner(partner);
+      } catch (e) {
+        // The backend is left with no partner: the engine runs the model alone and says so.
+        if (this.blendPartner === wanted) this.blendPartner = null;
+        throw e;
+      }
+      this.impl.setBlendAmount(amount);
+    });
+  }
+
+  /** Validated now; takes effect after the work queued before it. */
+  setBlendAmount(amount: ScalarOrMap): void {
+    this.alive('setBlendAmount');
+    const a = this.checkAmount(amount);
+    this.blendAmountValue = a;
+    this.enqueueSetting(() => {
+      this.first = 'none';
+      this.impl.setBlendAmount(a);
+    });
+  }
+
   /** Draws the latest state: a 'webgpu' canvas for the WebGPU engine, a '2d' one for the CPU engine. */
   render(canvas: HTMLCanvasElement | OffscreenCanvas, view: RenderView = { kind: 'rgb' }): void {
     this.usable('render');
@@ -316,6 +382,10 @@ export abstract class EngineCore implements NcaEngine {
   /** A finite scalar, or a copy of an H x W map of finite values (a map the caller changes later does not leak in). */
   private checkAngle(angle: ScalarOrMap): ScalarOrMap {
     return checkFinite(angle, 'angle', this.width, this.height);
+  }
+
+  private checkAmount(amount: ScalarOrMap): ScalarOrMap {
+    return checkUnitInterval(amount, 'blend amount', this.width, this.height);
   }
 
   /** Emits 'diverged' once per reset. */

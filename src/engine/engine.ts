@@ -1,7 +1,29 @@
+import type { LoadedModel } from '../load/load.js';
 import { DIVERGENCE_BOUND } from '../model/constants.generated.js';
 import type { AdaptiveStats, Tolerance } from '../solvers/controller.js';
 import type { EngineSolver } from '../solvers/pairs.js';
 import type { ScalarOrMap } from './params.js';
+
+/**
+ * A second model whose field is blended into the engine's: ds/dt = (1 - a) f(s) + a f_partner(s)
+ * in every cell, a the amount (docs/method.md, "Blending two models"). The partner must have the
+ * engine model's channel count; its hidden width and Laplacian split may differ. The CPU engine
+ * needs its field.onnx.
+ */
+export interface BlendOptions {
+  readonly model: LoadedModel;
+  /** The partner's share in [0, 1], a scalar or an H x W map; default: the engine's current amount (0.5 at first). */
+  readonly amount?: ScalarOrMap;
+}
+
+/** What an engine blends now: the partner model and the amount. */
+export interface BlendState {
+  readonly model: LoadedModel['model'];
+  readonly amount: ScalarOrMap;
+}
+
+/** The blend amount an engine starts with. */
+export const DEFAULT_BLEND_AMOUNT = 0.5;
 
 // The API both engines implement (once, in engine-core.ts), so a page or widget can hold either one.
 
@@ -38,6 +60,8 @@ export interface EngineOptions {
    * why. onnxruntime-web starts once per page, so the first CPU engine's count holds for all.
    */
   readonly cpuThreads?: number;
+  /** A partner model blended into the field from the start (setBlend); default none. */
+  readonly blend?: BlendOptions;
 }
 
 export interface DivergedEvent {
@@ -117,6 +141,20 @@ export interface NcaEngine {
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void;
   /** The perception angle in radians (finite; a map has H x W values). Validated at once; takes effect after the work queued before it. */
   setAngle(angle: ScalarOrMap): void;
+  /** The partner model and amount blended into the field, or null (the model alone). */
+  readonly blend: BlendState | null;
+  /**
+   * Blends a partner model's field into this one's (BlendOptions), or with null goes back to the
+   * model alone. Validated at once (EngineConfigError: another channel count, a bad amount;
+   * OnnxMissingError: a CPU engine and a partner without field.onnx); resolves once the partner is
+   * in place, after the work queued before it (the CPU engine starts an onnxruntime session for it).
+   */
+  setBlend(blend: BlendOptions | null): Promise<void>;
+  /**
+   * The partner's share in [0, 1], a scalar or an H x W map (a map painted per cell). Kept without
+   * a partner, for the next one. Validated at once; takes effect after the work queued before it.
+   */
+  setBlendAmount(amount: ScalarOrMap): void;
   /**
    * Draws the latest state (RGB = s[0:3] + 0.5, or one channel as grey), scaled to the canvas.
    * The WebGPU engine draws through a 'webgpu' context, the CPU engine through a '2d' one.

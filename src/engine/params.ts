@@ -61,6 +61,26 @@ export function checkFinite(v: ScalarOrMap, option: string, width: number, heigh
   return v.slice();
 }
 
+/**
+ * A blend amount: a scalar or an H x W map of values in [0, 1] (the share of the partner model's
+ * field in each cell), as a copy the caller cannot change behind the engine's back.
+ */
+export function checkUnitInterval(v: ScalarOrMap, option: string, width: number, height: number): ScalarOrMap {
+  const inRange = (x: number): boolean => x >= 0 && x <= 1;
+  if (typeof v === 'number') {
+    if (!inRange(v)) throw new EngineConfigError(option, `must be a number in [0, 1], got ${v}`);
+    return v;
+  }
+  const n = width * height;
+  if (!(v instanceof Float32Array)) throw new EngineConfigError(option, 'must be a number or a Float32Array of width * height values');
+  if (v.length !== n) throw new EngineConfigError(option, `map has ${v.length} values, expected width * height = ${n}`);
+  for (let i = 0; i < n; i++) {
+    const x = v[i] ?? Number.NaN;
+    if (!inRange(x)) throw new EngineConfigError(option, `map value ${i} must be in [0, 1], got ${x}`);
+  }
+  return v.slice();
+}
+
 function checkPositive(x: number, option: string): void {
   if (!(Number.isFinite(x) && x > 0)) throw new EngineConfigError(option, `must be finite and > 0, got ${x}`);
 }

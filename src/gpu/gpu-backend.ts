@@ -2,17 +2,18 @@ import type { DeviceLostEvent, DivergedEvent, GpuErrorEvent, RenderView } from '
 import type { EngineBackend } from '../engine/engine-core.js';
 import type { ScalarOrMap } from '../engine/params.js';
 import { DeviceLostError, EngineConfigError } from '../errors.js';
+import type { LoadedModel } from '../load/load.js';
 import type { NcaModel } from '../model/model.js';
 import type { FirstStage } from '../solvers/adaptive.js';
 import { PAIRS } from '../solvers/pairs.js';
 import { runAttempt, runSteps, type StepBackend, type StepPlan } from '../solvers/solver.js';
 import { TABLEAUX } from '../solvers/tableaux.js';
+import { BlendedFieldKernels } from './blended-field.js';
 import type { DeviceLease } from './device.js';
 import { CheckKernel } from './kernels/check.js';
 import { CombineKernel } from './kernels/combine.js';
 import type { KernelContext } from './kernels/context.js';
 import { ErrorNormKernel } from './kernels/error-norm.js';
-import { FieldKernel } from './kernels/field.js';
 import { RenderKernel } from './kernels/render.js';
 import { SeedKernel } from './kernels/seed.js';
 import { packState, unpackState } from './pack.js';
@@ -58,7 +59,7 @@ export class GpuBackend implements EngineBackend {
   private readonly bytesPerState: number;
   private readonly states: readonly [GPUBuffer, GPUBuffer];
   private readonly stage: GPUBuffer;
-  private readonly field: FieldKernel;
+  private readonly field: BlendedFieldKernels;
   private readonly combine: CombineKernel;
   private readonly seeder: SeedKernel;
   private readonly checker: CheckKernel;
@@ -118,7 +119,7 @@ export class GpuBackend implements EngineBackend {
     this.states = [this.res.buffer('nca state A', this.bytesPerState, stateUsage), this.res.buffer('nca state B', this.bytesPerState, stateUsage)];
     this.stage = this.res.buffer('nca stage input', this.bytesPerState, S);
     this.fsalK = this.res.buffer('nca fsal k', this.bytesPerState, GPUBufferUsage.COPY_SRC | GPUBufferUsage.COPY_DST);
-    this.field = new FieldKernel(ctx, model);
+    this.field = new BlendedFieldKernels(ctx, model, tunables, this.bytesPerState);
     this.combine = new CombineKernel(ctx, this.k.stride, 2 * MAX_STAGES);
     this.seeder = new SeedKernel(ctx, model.noiseLevel);
     this.checker = new CheckKernel(ctx, grid.divergenceBound);
@@ -169,6 +170,16 @@ export class GpuBackend implements EngineBackend {
 
   setAngle(angle: ScalarOrMap): void {
     this.field.setAngle(angle);
+  }
+
+  /** The partner's weights go to the device now; its pipelines are compiled on first use (cached per device). */
+  setBlendPartner(partner: LoadedModel | undefined): Promise<void> {
+    this.field.setPartner(partner?.model);
+    return Promise.resolve();
+  }
+
+  setBlendAmount(amount: ScalarOrMap): void {
+    this.field.setAmount(amount);
   }
 
   /** Encodes all n steps and the divergence check into one submission; the check always runs (it is cheap). */

@@ -1,5 +1,5 @@
 import { DEFAULT_DIVERGENCE_BOUND, type EngineEvents, type EngineOptions, type RenderView } from '../engine/engine.js';
-import { EngineCore } from '../engine/engine-core.js';
+import { EngineCore, startBlend } from '../engine/engine-core.js';
 import { checkGrid } from '../engine/params.js';
 import type { NcaModel } from '../model/model.js';
 import type { DeviceLease } from './device.js';
@@ -62,13 +62,13 @@ export class GpuEngine extends EngineCore {
       const grid = { width: options.width, height: options.height, divergenceBound: options.divergenceBound ?? DEFAULT_DIVERGENCE_BOUND };
       gpu = new GpuBackend(device, owns ? 'owned' : (lease ?? 'external'), model, options.tunables ? { ...grid, tunables: options.tunables } : grid, hooks);
       engine = new GpuEngine(gpu, adapterName, model, options);
-      return engine;
     } catch (e) {
       if (gpu) gpu.destroy(Promise.resolve());
       else if (owns) device.destroy();
       else lease?.release();
       throw e;
     }
+    return startBlend(engine, options);
   }
 
   /** Draws into any texture with RENDER_ATTACHMENT usage (offscreen, tests). */

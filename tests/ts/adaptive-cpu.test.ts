@@ -1,4 +1,5 @@
 import { afterAll, beforeAll, describe, expect, it, vi } from 'vitest';
+import { BlendedOrtField } from '../../src/cpu/blended-field.js';
 import { CpuBackend } from '../../src/cpu/cpu-backend.js';
 import { CpuEngine } from '../../src/cpu/cpu-engine.js';
 import { OrtField } from '../../src/cpu/ort-field.js';
@@ -28,7 +29,13 @@ describe('CPU engine: adaptive solvers vs the PyTorch fixture', () => {
 
   it.each(set.cases.map((c) => [c.title, c] as const))('replays %s: error norms and final state', async (_t, c) => {
     const field = await OrtField.create(set.onnx, set.model.channels, set.height, set.width, 1);
-    const backend = new CpuBackend(field, { channels: set.model.channels, width: set.width, height: set.height, noiseLevel: set.model.noiseLevel, divergenceBound: 10 });
+    const backend = new CpuBackend(new BlendedOrtField(field, set.width * set.height), {
+      channels: set.model.channels,
+      width: set.width,
+      height: set.height,
+      noiseLevel: set.model.noiseLevel,
+      divergenceBound: 10,
+    });
     try {
       backend.setPlan(planPair(PAIRS[c.solver]));
       backend.setSpacing(1, 1);

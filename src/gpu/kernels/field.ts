@@ -75,6 +75,12 @@ export class FieldKernel {
     dispatchCells(this.ctx, pass, this.ctx.pipelines.compute('field'), group);
   }
 
+  /** Destroys this kernel's buffers now (a blend partner that is replaced or removed). */
+  release(): void {
+    for (const b of [this.params, this.w1, this.b1, this.w2t, this.frame]) this.ctx.res.release(b);
+    this.groups.clear();
+  }
+
   private writeFrame(): void {
     this.ctx.device.queue.writeBuffer(this.frame, 0, packFrame(this.ctx.width * this.ctx.height, this.dx, this.dy, this.angle));
   }

@@ -147,4 +147,23 @@ export const KERNEL_LAYOUTS = {
     },
     overrides: ['WG_X', 'WG_Y'],
   },
+  blend: {
+    bindings: {
+      params: { binding: 0, type: 'uniform' },
+      other: { binding: 1, type: 'read-only-storage' },
+      amount: { binding: 2, type: 'read-only-storage' },
+      k: { binding: 3, type: 'storage' },
+    },
+    params: {
+      name: 'BlendParams',
+      size: 16,
+      members: {
+        width: { offset: 0, type: 'u32', scalar: 'u32', values: 1 },
+        height: { offset: 4, type: 'u32', scalar: 'u32', values: 1 },
+        _pad0: { offset: 8, type: 'u32', scalar: 'u32', values: 1 },
+        _pad1: { offset: 12, type: 'u32', scalar: 'u32', values: 1 },
+      },
+    },
+    overrides: ['WG_X', 'WG_Y', 'C4'],
+  },
 } as const;

@@ -1,3 +1,4 @@
+import blendWgsl from '../../../shaders/blend.wgsl?raw';
 import checkWgsl from '../../../shaders/check.wgsl?raw';
 import combineWgsl from '../../../shaders/combine.wgsl?raw';
 import errorNormWgsl from '../../../shaders/error-norm.wgsl?raw';
@@ -30,6 +31,7 @@ export const KERNELS = {
   render: { file: 'render.wgsl', source: renderWgsl, entry: { vertex: 'vs', fragment: 'fs' } },
   errnorm: { file: 'error-norm.wgsl', source: errorNormWgsl, entry: { compute: 'main' } },
   sum: { file: 'sum.wgsl', source: sumWgsl, entry: { compute: 'main' } },
+  blend: { file: 'blend.wgsl', source: blendWgsl, entry: { compute: 'main' } },
 } as const satisfies Record<string, KernelSpec>;
 
 export type KernelName = keyof typeof KERNELS;

@@ -5,7 +5,8 @@ the noise-nca one. The adaptive solvers apart (adaptive.json: the embedded pairs
 controller; golden-adaptive/: a shipped model grown by bs3 and dopri5 for a few accepted steps,
 with every attempt's dt and error norm), so the fixed-step files stay as they are. A few golden/
 cases turn the perception (an angle, or an alignment's angle map), and alignment.json holds
-alignment.perception_angles on small grids, for src/engine/alignment.ts."""
+alignment.perception_angles on small grids, for src/engine/alignment.ts. golden-blend/ holds two models
+and rollouts of their blended field (nca_lab/blend.py) at a scalar amount and at per-cell maps."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import numpy as np
 import torch
 
 from .alignment import ALIGNMENTS, MAX_ROTATION_DEGREES, perception_angles
+from .blend import blended_field, blended_rollout
 from .eval_config import DEFAULT_DIVERGENCE_BOUND
 from .model import FILTER_NAMES, LAPLACIAN_SPLITS, MODEL_LIMITS, NCAConfig, NoiseNCA, perception_stencils, raw_stencils
 from .model_format import encode_f32, export_model_folder
@@ -216,6 +218,7 @@ def write_fixtures(out: str | Path) -> list[Path]:
 
     for folder, (split, settings) in GOLDEN_SETS.items():
         written += _write_golden(out / folder, golden_model(split), settings)
+    written += write_blend_fixtures(out / "golden-blend")
     return written + write_adaptive_fixtures(out)
 
 
@@ -238,6 +241,70 @@ def _write_golden(folder: Path, model: NoiseNCA, settings: list[tuple]) -> list[
         "cases": golden_cases(model, initial, settings),
     }
     return [_write(folder / "golden.json", golden), folder / "model.json", folder / "field.onnx"]
+
+
+# The blend's partner: other weights and another hidden width (the WebGPU engine then runs two
+# field pipelines), same channels. (solver, dt, amount, dx): amount a number or the name of a map.
+BLEND_PARTNER_HIDDEN = 48
+BLEND_CASES = [("euler", 1.0, 0.5, 1.0), ("heun", 0.5, 1.0, 1.0), ("rk4", 0.5, "disc", 1.0), ("heun", 0.5, "ramp", 1.5)]
+
+
+def blend_partner() -> NoiseNCA:
+    gen = torch.Generator().manual_seed(20261222)
+    model = NoiseNCA(NCAConfig(12, BLEND_PARTNER_HIDDEN, 1.0, "separable"))
+    with torch.no_grad():
+        model.w1.weight.copy_(torch.randn(model.w1.weight.shape, generator=gen) * 0.06)
+        model.w1.bias.copy_(torch.randn(model.w1.bias.shape, generator=gen) * 0.02)
+        model.w2.weight.copy_(torch.randn(model.w2.weight.shape, generator=gen) * 0.015)
+    return model
+
+
+def blend_amount_map(name: str) -> torch.Tensor:
+    """A per-cell amount [1, 1, H, W] on the golden grid: 'disc', 1 in a disc of radius 6 and 0
+    elsewhere (what the brush paints); 'ramp', rising smoothly from 0 at the left to 1 at the right."""
+    y, x = torch.meshgrid(torch.arange(GOLDEN_HEIGHT, dtype=torch.float32), torch.arange(GOLDEN_WIDTH, dtype=torch.float32), indexing="ij")
+    if name == "disc":
+        a = (((x - 10) ** 2 + (y - 12) ** 2) <= 36).float()
+    elif name == "ramp":
+        a = x / (GOLDEN_WIDTH - 1)
+    else:
+        raise ValueError(f"unknown amount map {name!r}")
+    return a[None, None]
+
+
+def write_blend_fixtures(folder: Path) -> list[Path]:
+    """first/ and second/ (model.json, field.onnx) and golden.json: the blended field at a = 0.5 and
+    the state after each case's steps from the golden seed."""
+    first, second = golden_model("separable"), blend_partner()
+    training = {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}
+    written = []
+    for name, model in (("first", first), ("second", second)):
+        export_model_folder(model, folder / name, training, name=f"golden-blend-{name}")
+        written += [folder / name / "model.json", folder / name / "field.onnx"]
+    initial = first.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
+    cases = []
+    for solver, dt, amount, dx in BLEND_CASES:
+        a = blend_amount_map(amount) if isinstance(amount, str) else amount
+        with torch.no_grad():
+            s = blended_rollout(first, second, a, initial, TABLEAUX[solver], dt, GOLDEN_STEPS, dx=dx)
+        encoded = {"map": encode_f32(a[0, 0])} if torch.is_tensor(a) else a
+        cases.append({"solver": solver, "dt": dt, "steps": GOLDEN_STEPS, "amount": encoded, "dx": dx, "dy": 1.0, "state": encode_f32(s[0].contiguous())})
+    with torch.no_grad():
+        field = blended_field(first, second, 0.5, initial).contiguous()
+    golden = {
+        "version": 1,
+        "first": "first/model.json",
+        "second": "second/model.json",
+        "height": GOLDEN_HEIGHT,
+        "width": GOLDEN_WIDTH,
+        "seed": GOLDEN_SEED,
+        "noise_level": first.config.noise_level,
+        "initial": encode_f32(initial[0]),
+        "field_half": encode_f32(field[0]),
+        "cases": cases,
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    return [_write(folder / "golden.json", golden), *written]
 
 
 def _write(path: Path, doc: dict) -> Path:

@@ -1,0 +1,78 @@
+import type { ScalarOrMap } from '../engine/params.js';
+import type { NcaModel } from '../model/model.js';
+import { BlendKernel } from './kernels/blend.js';
+import type { KBuffer, KernelContext } from './kernels/context.js';
+import { FieldKernel } from './kernels/field.js';
+import { getPipelines, type Tunables } from './pipelines.js';
+
+/**
+ * The WebGPU engine's field: the model's own field kernel, or, with a partner model, that and
+ * the partner's field kernel (its own pipelines: its hidden width and Laplacian split may
+ * differ) followed by the blend kernel, k = (1 - a) f(s) + a f_partner(s) (docs/method.md,
+ * "Blending two models"). Three dispatches in the same pass; an amount of exactly 0 everywhere
+ * encodes the model's kernel alone, bit for bit what it was without a partner.
+ */
+export class BlendedFieldKernels {
+  private readonly own: FieldKernel;
+  private readonly blend: BlendKernel;
+  private partner: FieldKernel | undefined;
+  private zeroAmount = true;
+  // Kept for a partner that comes later.
+  private dx: ScalarOrMap = 1;
+  private dy: ScalarOrMap = 1;
+  private angle: ScalarOrMap = 0;
+
+  constructor(
+    private readonly ctx: KernelContext,
+    model: NcaModel,
+    private readonly tunables: Tunables,
+    bytesPerState: number,
+  ) {
+    this.own = new FieldKernel(ctx, model);
+    this.blend = new BlendKernel(ctx, bytesPerState);
+  }
+
+  /** Replaces the partner (undefined: none); its weights' buffers go at once. */
+  setPartner(model: NcaModel | undefined): void {
+    this.partner?.release();
+    this.partner = undefined;
+    if (!model) return;
+    const pipelines = getPipelines(this.ctx.device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, this.tunables);
+    const partner = new FieldKernel({ ...this.ctx, pipelines }, model);
+    partner.setK(this.blend.other);
+    partner.setSpacing(this.dx, this.dy);
+    partner.setAngle(this.angle);
+    this.partner = partner;
+  }
+
+  /** A validated amount in [0, 1]: a scalar or an H x W map. */
+  setAmount(amount: ScalarOrMap): void {
+    this.zeroAmount = typeof amount === 'number' ? amount === 0 : amount.every((a) => a === 0);
+    this.blend.setAmount(amount);
+  }
+
+  setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
+    [this.dx, this.dy] = [dx, dy];
+    this.own.setSpacing(dx, dy);
+    this.partner?.setSpacing(dx, dy);
+  }
+
+  setAngle(angle: ScalarOrMap): void {
+    this.angle = angle;
+    this.own.setAngle(angle);
+    this.partner?.setAngle(angle);
+  }
+
+  setK(k: KBuffer): void {
+    this.own.setK(k);
+    this.blend.setK(k);
+  }
+
+  /** k[stage] = f(input), blended when there is a partner and some amount. */
+  encode(pass: GPUComputePassEncoder, input: GPUBuffer, stage: number): void {
+    this.own.encode(pass, input, stage);
+    if (!this.partner || this.zeroAmount) return;
+    this.partner.encode(pass, input, 0);
+    this.blend.encode(pass, stage);
+  }
+}
