@@ -5,8 +5,8 @@
 export { CpuEngine } from './cpu/cpu-engine.js';
 export { type CpuThreads, ORT_WASM_FILE, setCpuWasmLocation } from './cpu/ort-field.js';
 export { ALIGNMENTS, type Alignment, isAlignment, MAX_ROTATION_DEGREES, perceptionAngles } from './engine/alignment.js';
-export type { DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine/engine.js';
-export { DEFAULT_DIVERGENCE_BOUND } from './engine/engine.js';
+export type { BlendOptions, BlendState, DeviceLostEvent, DivergedEvent, EngineEvents, EngineOptions, GpuErrorEvent, NcaEngine, RenderView } from './engine/engine.js';
+export { DEFAULT_BLEND_AMOUNT, DEFAULT_DIVERGENCE_BOUND } from './engine/engine.js';
 export { defaultSolver } from './engine/engine-core.js';
 export { pcg, seededState, seededValue } from './engine/noise.js';
 export type { ScalarOrMap } from './engine/params.js';

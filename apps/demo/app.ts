@@ -1,6 +1,7 @@
 import type { BackendChoice, LoadedModel, Player, PlayerLane, RenderView, ScalarOrMap } from '../../src/index.js';
 import { DeviceLostError, defaultSolver, type EngineSolver, isPairName, LossBudget, perceptionAngles } from '../../src/index.js';
 import type { ManifestEntry } from '../site/manifest.js';
+import type { BlendPartner } from './blend.js';
 import type { HexView } from './hex-view.js';
 import type { Picker } from './picker.js';
 import { createRecorderState, type RecorderState } from './recording-state.js';
@@ -46,6 +47,8 @@ export interface DemoApp {
   readonly recorder: RecorderState;
   /** Each panel's hexagonal picture while cells=hex (cells.ts). */
   readonly hexViews: (HexView | undefined)[];
+  /** The second model blended into the field (blend.ts): the partner loaded for state.blend, the painted cells (1) of the blend brush, and a notice of a partner dropped. */
+  readonly blend: { partner: BlendPartner | undefined; painted: Float32Array | undefined; notice: string | undefined };
   /** Models the user added (apps/demo/user-models.ts): validated once, by their entry's url, kept until the page is reloaded. */
   readonly userModels: { readonly loaded: Map<string, LoadedModel>; next: number };
 }
@@ -72,6 +75,7 @@ export function createApp(ui: Ui, state: DemoState): DemoApp {
     stats: { frames: 0, steps: 0, since: performance.now() },
     recorder: createRecorderState(),
     hexViews: [],
+    blend: { partner: undefined, painted: undefined, notice: undefined },
     userModels: { loaded: new Map(), next: 1 },
   };
 }

@@ -1,8 +1,10 @@
 import { pcg, seededValue } from '../../src/index.js';
 import { type DemoApp, enqueue } from './app.js';
+import { paintBlendAt } from './blend.js';
 import { render } from './view.js';
 
-// The eraser: cells under the brush go back to fresh seeded noise on every panel.
+// The brushes on the panels: the eraser (cells under it go back to fresh seeded noise on every
+// panel) and the blend brush (cells under it take the blended model, apps/demo/blend.ts).
 
 export function eraseAt(app: DemoApp, cx: number, cy: number): Promise<void> {
   const radius = Math.max(1, Math.min(64, Number(app.ui.brushRadius.value) || 6));
@@ -35,17 +37,20 @@ export function eraseAt(app: DemoApp, cx: number, cy: number): Promise<void> {
 export function attachBrush(app: DemoApp, canvas: HTMLCanvasElement, i: number): void {
   const { ui } = app;
   let down = false;
+  const on = (): boolean => ui.brush.checked || ui.blendPaint.checked;
   const at = (e: PointerEvent): void => {
-    if (!ui.brush.checked) return;
+    if (!on()) return;
     const rect = canvas.getBoundingClientRect();
     const y = Math.floor(((e.clientY - rect.top) / rect.height) * app.state.size);
     // Drawn as hexagons, an odd row sits half a cell to the right (hex-view.ts).
     const shift = app.state.cells === 'hex' && y % 2 === 1 ? 0.5 : 0;
     const x = Math.floor(((e.clientX - rect.left) / rect.width) * app.state.size - shift);
-    void eraseAt(app, x, y);
+    // The blend brush paints the partner in; with Shift held, back out.
+    if (ui.blendPaint.checked) paintBlendAt(app, x, y, e.shiftKey);
+    else void eraseAt(app, x, y);
   };
   canvas.addEventListener('pointerdown', (e) => {
-    if (!ui.brush.checked || app.panels[i]?.diverged) return;
+    if (!on() || app.panels[i]?.diverged) return;
     down = true;
     canvas.setPointerCapture(e.pointerId);
     at(e);

@@ -1,5 +1,6 @@
 import { ALIGNMENTS, type Alignment, ENGINE_SOLVERS, type EngineSolver, isAlignment } from '../../src/index.js';
 import { type DemoApp, enqueue, fill, panelSteps, solverLabel, withPlayer } from './app.js';
+import { loadPartner } from './blend.js';
 import { rebuild } from './panels.js';
 import { saveSnapshot } from './snapshot.js';
 import { type DemoState, DT_MAX, DT_MIN, GRID_SIZES, ROTATION_RANGE, RTOL_RANGE, roundDt, roundRtol, SPACING_RANGE, SPEEDS, ZOOMS } from './url-state.js';
@@ -73,6 +74,39 @@ export function pickModel(app: DemoApp, id: string): void {
   app.state.solver = undefined; // the new model's training solver
   app.picker?.select(id);
   void enqueue(app, () => rebuild(app));
+}
+
+/** The partner select's choice: loaded in the page's queue, then every panel blends with it. */
+export function setPartner(app: DemoApp, id: string): void {
+  app.state.blend = id;
+  app.blend.notice = undefined;
+  void enqueue(app, async () => {
+    await loadPartner(app);
+    app.player?.configure();
+    syncControls(app);
+  });
+}
+
+/** The slider: the partner's share, in the painted cells when some are painted, else everywhere. */
+export function setBlendAmount(app: DemoApp, a: number): void {
+  if (!(a >= 0 && a <= 1)) return;
+  app.state.blendAmount = Math.round(a * 100) / 100;
+  app.player?.configure();
+  syncControls(app);
+}
+
+/** Forgets the painted cells: the slider's amount holds everywhere again. */
+export function clearBlendPaint(app: DemoApp): void {
+  app.blend.painted = undefined;
+  app.player?.configure();
+  syncControls(app);
+}
+
+/** One brush at a time: the eraser or the blend brush; the page's cursor says one is on. */
+function chooseBrush(app: DemoApp, on: HTMLInputElement): void {
+  const { ui } = app;
+  for (const other of [ui.brush, ui.blendPaint]) if (other !== on && on.checked) other.checked = false;
+  document.body.classList.toggle('brush', ui.brush.checked || ui.blendPaint.checked);
 }
 
 /** Fills the selects and attaches every control's listener. */
@@ -165,7 +199,11 @@ export function wireControls(app: DemoApp): void {
     state.target = ui.showTarget.checked;
     syncControls(app);
   });
-  ui.brush.addEventListener('change', () => document.body.classList.toggle('brush', ui.brush.checked));
+  ui.brush.addEventListener('change', () => chooseBrush(app, ui.brush));
+  ui.blendPaint.addEventListener('change', () => chooseBrush(app, ui.blendPaint));
+  ui.blendModel.addEventListener('change', () => setPartner(app, ui.blendModel.value));
+  ui.blendAmount.addEventListener('input', () => setBlendAmount(app, Number(ui.blendAmount.value)));
+  ui.blendClear.addEventListener('click', () => clearBlendPaint(app));
   ui.backend.addEventListener('change', () => {
     state.backend = ui.backend.value as DemoState['backend'];
     app.lastError = undefined;

@@ -16,6 +16,14 @@ export function demoHook(app: DemoApp) {
         const a = p.engine.angle;
         return typeof a === 'number' ? a : Array.from(a);
       }),
+    /** What each panel's engine blends: the partner's name and the amount (a number, or for a map its cells above 0 and its largest value); null: the model alone. */
+    blend: () =>
+      app.panels.map((p) => {
+        const b = p.engine.blend;
+        if (!b) return null;
+        const a = b.amount;
+        return { model: b.model.name, amount: typeof a === 'number' ? a : { cells: a.filter((v) => v > 0).length, max: Math.max(...a) } };
+      }),
     diverged: (): boolean[] => app.panels.map((p) => p.diverged !== undefined),
     idle: async (): Promise<void> => {
       await app.chain;

@@ -1,5 +1,6 @@
 import type { AnyEngine, EngineOptions } from '../../src/index.js';
 import { angleOf, type DemoApp, dtOf, solverOf, withPlayer } from './app.js';
+import { blendOf } from './blend.js';
 import { attachBrush } from './brush.js';
 
 // One panel: the settings its engine is built with, and the canvas around an engine. The
@@ -8,6 +9,7 @@ import { attachBrush } from './brush.js';
 /** What panel i's engine is built with, from the page's state (read again by a recovery after a device loss, so every setting survives). */
 export function engineOptions(app: DemoApp, i: number): EngineOptions {
   const { state } = app;
+  const blend = blendOf(app);
   return {
     width: state.size,
     height: state.size,
@@ -18,6 +20,7 @@ export function engineOptions(app: DemoApp, i: number): EngineOptions {
     dy: state.dy,
     angle: angleOf(app, state.size, state.size),
     tolerance: { rtol: state.rtol },
+    ...(blend ? { blend } : {}),
   };
 }
 

@@ -3,6 +3,7 @@ import { CpuEngine, loadModel, Player } from '../../src/index.js';
 import type { ManifestEntry } from '../site/manifest.js';
 import { modelTitle } from '../site/model-groups.js';
 import { current, type DemoApp, fill, reportError, setStatus, syncPlayer } from './app.js';
+import { fillPartners, loadPartner } from './blend.js';
 import { drawCells } from './cells.js';
 import { engineOptions, mountCanvas } from './panel.js';
 import { recordFrame } from './recorder.js';
@@ -43,6 +44,10 @@ async function buildPlayer(app: DemoApp, entry: ManifestEntry): Promise<void> {
     app.loadedUrl = entry.url;
   }
   const loaded = app.loaded;
+  // A painted map is of the old grid's size; the partner is checked against the model shown now.
+  if (app.blend.painted?.length !== state.size * state.size) app.blend.painted = undefined;
+  await loadPartner(app);
+  fillPartners(app);
   fill(ui.view, [['-1', 'RGB'], ...Array.from({ length: loaded.model.channels }, (_, c) => [String(c), `channel ${c}`] as const)]);
   if (state.view >= loaded.model.channels) state.view = -1;
   const player = new Player(loaded, {

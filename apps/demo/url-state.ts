@@ -67,6 +67,10 @@ export interface DemoState {
   rotation: number;
   /** The perception's alignment field, both panels. */
   alignment: Alignment;
+  /** The model blended into the field (apps/demo/blend.ts), by id; '' = none. */
+  blend: string;
+  /** The blended model's share in [0, 1] (in the painted cells, when cells are painted). */
+  blendAmount: number;
 }
 
 export const DEFAULT_STATE: Readonly<DemoState> = {
@@ -94,6 +98,8 @@ export const DEFAULT_STATE: Readonly<DemoState> = {
   stop: 0,
   rotation: 0,
   alignment: 'cartesian',
+  blend: '',
+  blendAmount: 0.5,
 };
 
 /** rtol at two significant digits within RTOL_RANGE, so slider positions give readable values. */
@@ -193,6 +199,9 @@ export function parseStateReport(search: string): ParsedState {
   s.stop = r.num('stop', (v) => Number.isInteger(v) && v >= 0, 'an integer >= 0') ?? 0;
   s.rotation = r.num('rotation', (v) => v >= ROTATION_RANGE[0] && v <= ROTATION_RANGE[1], `a number of degrees in [${ROTATION_RANGE[0]}, ${ROTATION_RANGE[1]}]`) ?? s.rotation;
   s.alignment = r.oneOf('alignment', isAlignment, ALIGNMENTS) ?? s.alignment;
+  // The id is checked against the manifest once it is loaded (apps/demo/blend.ts).
+  s.blend = r.raw('blend') ?? s.blend;
+  s.blendAmount = r.num('blendamount', (v) => v >= 0 && v <= 1, range(0, 1)) ?? s.blendAmount;
   return { state: s, ignored: r.ignored };
 }
 
@@ -226,6 +235,10 @@ export function serializeState(s: DemoState): string {
   if (s.stop > 0) p.set('stop', String(s.stop));
   if (s.rotation !== d.rotation) p.set('rotation', String(s.rotation));
   if (s.alignment !== d.alignment) p.set('alignment', s.alignment);
+  if (s.blend) {
+    p.set('blend', s.blend);
+    if (s.blendAmount !== d.blendAmount) p.set('blendamount', String(s.blendAmount));
+  }
   return `?${p.toString()}`;
 }
 

@@ -1,6 +1,7 @@
 import type { ManifestEntry } from '../site/manifest.js';
 import { modelTitle } from '../site/model-groups.js';
 import { adaptiveOf, current, type DemoApp, dtOf, type Panel, panelSteps, solverOf, syncPlayer, updateUrl, view } from './app.js';
+import { blendCaption, syncBlendControls } from './blend.js';
 import { showThumbnail } from './thumbnail.js';
 import type { Ui } from './ui.js';
 import type { IgnoredParam } from './url-state.js';
@@ -49,7 +50,7 @@ export function showPanels(app: DemoApp): void {
   ui.panelB.hidden = !app.state.compare;
   for (const [i, p] of app.panels.entries()) {
     const label = ui.labels[i];
-    if (label) label.textContent = adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`;
+    if (label) label.textContent = `${adaptiveOf(app, i) ? `${solverOf(app, i)} · rtol ${app.state.rtol}` : `${solverOf(app, i)} · dt ${dtOf(app, i)}`}${blendCaption(app)}`;
     const div = ui.divs[i];
     if (div) {
       div.dataset['diverged'] = p.diverged ? '1' : '0';
@@ -135,6 +136,7 @@ export function syncControls(app: DemoApp): void {
   showDtApplies(ui.dt, ui.dtHint, adaptiveOf(app, 0));
   showDtApplies(ui.dt2, ui.dt2Hint, adaptiveOf(app, 1));
   app.picker?.select(state.model);
+  syncBlendControls(app);
   showPlaying(app);
   showModel(app);
   showPanels(app);

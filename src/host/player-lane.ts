@@ -1,4 +1,4 @@
-import type { DivergedEvent, EngineOptions, RenderView } from '../engine/engine.js';
+import { DEFAULT_BLEND_AMOUNT, type DivergedEvent, type EngineOptions, type RenderView } from '../engine/engine.js';
 import type { ScalarOrMap } from '../engine/params.js';
 import { DEFAULT_TOLERANCE } from '../solvers/controller.js';
 import type { AnyEngine } from './factory.js';
@@ -43,6 +43,13 @@ function sameValue(a: ScalarOrMap | undefined, b: ScalarOrMap | undefined): bool
   return true;
 }
 
+/** What Lane.apply did: whether the lane must restart from its seed, and a blend partner being installed. */
+export interface Applied {
+  readonly restart: boolean;
+  /** setBlend's promise when the partner changed (the host waits on it and reports its failure). */
+  readonly blend: Promise<void> | undefined;
+}
+
 const toleranceKey = (o: EngineOptions): string => JSON.stringify({ ...DEFAULT_TOLERANCE, ...o.tolerance });
 
 export class Lane<C extends PlayerCanvas = PlayerCanvas> implements PlayerLane<C> {
@@ -68,12 +75,12 @@ export class Lane<C extends PlayerCanvas = PlayerCanvas> implements PlayerLane<C
   }
 
   /**
-   * Gives the engine what changed in `next` (solver, dt, tolerance, spacing, angle; the engine
-   * validates each at once and throws EngineConfigError). Returns true when the lane must
-   * restart from its seed: the seed changed, or a setting changed while it was diverged (a
+   * Gives the engine what changed in `next` (solver, dt, tolerance, spacing, angle, blend; the
+   * engine validates each at once and throws EngineConfigError). `restart` is set when the lane
+   * must restart from its seed: the seed changed, or a setting changed while it was diverged (a
    * diverged state is garbage under any solver).
    */
-  apply(next: EngineOptions): boolean {
+  apply(next: EngineOptions): Applied {
     const e = this.engine;
     const prev = this.applied;
     if (next.width !== prev.width || next.height !== prev.height) throw new Error('a lane keeps its grid size: a new size needs a new Player');
@@ -98,9 +105,18 @@ export class Lane<C extends PlayerCanvas = PlayerCanvas> implements PlayerLane<C
       e.setAngle(next.angle ?? 0);
       changed = true;
     }
+    let blend: Promise<void> | undefined;
+    const [was, now] = [prev.blend, next.blend];
+    if (now?.model !== was?.model) {
+      blend = e.setBlend(now ?? null);
+      changed = true;
+    } else if (now && !sameValue(now.amount ?? DEFAULT_BLEND_AMOUNT, was?.amount ?? DEFAULT_BLEND_AMOUNT)) {
+      e.setBlendAmount(now.amount ?? DEFAULT_BLEND_AMOUNT);
+      changed = true;
+    }
     const reseed = (next.seed ?? 0) !== this.seed;
     this.applied = next;
-    return reseed || (changed && this.diverged !== undefined);
+    return { restart: reseed || (changed && this.diverged !== undefined), blend };
   }
 
   /** Back to the seed's noise: step count, divergence and read-back state cleared. */

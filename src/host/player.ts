@@ -188,7 +188,9 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
   configure(): void {
     for (const lane of this.lanesNow) {
       if (lane.lost) continue;
-      if (lane.apply(this.options.engineOptions(lane.index))) void this.run(() => this.restartLane(lane));
+      const { restart, blend } = lane.apply(this.options.engineOptions(lane.index));
+      if (blend) void this.run(() => blend);
+      if (restart) void this.run(() => this.restartLane(lane));
     }
     this.kick();
   }
@@ -199,7 +201,7 @@ export class Player<C extends PlayerCanvas = PlayerCanvas> {
       if (this.state === 'error' && this.lanesNow.length > 0 && !this.lost) this.state = 'running';
       for (const lane of this.lanesNow) {
         if (lane.lost) continue;
-        lane.apply(this.options.engineOptions(lane.index));
+        await lane.apply(this.options.engineOptions(lane.index)).blend;
         await this.restartLane(lane);
       }
       this.render();

@@ -8,6 +8,7 @@ import { Player } from '../../src/host/player.js';
 import type { PlayerLane } from '../../src/host/player-lane.js';
 import type { FrameScheduler, PlayerEvents } from '../../src/host/player-types.js';
 import { LossBudget } from '../../src/host/recovery-policy.js';
+import { loadBlendGolden } from './helpers/blend-golden.js';
 import { loadGolden } from './helpers/fixtures.js';
 import { describeGpu, getGpu, newDevice, releaseGpu } from './helpers/gpu.js';
 
@@ -114,6 +115,34 @@ describe('Player on the CPU engine', () => {
         settings = { ...settings, dt: -1 };
         player.configure();
       }).toThrow(/dt/);
+    } finally {
+      player.destroy();
+    }
+  });
+
+  it('a blend partner in the settings reaches the engine; its amount changes alone; one the engine refuses is an error event', async () => {
+    const { second } = loadBlendGolden();
+    const frames = new ManualFrames();
+    let settings: EngineOptions = { ...base };
+    const player = new Player(loaded, { engineOptions: () => settings, backend: 'cpu', frames, stepsPerFrame: 2 });
+    const errors = record(player, 'error');
+    try {
+      await player.start();
+      settings = { ...settings, blend: { model: second, amount: 0.25 } };
+      player.configure();
+      await player.idle();
+      const engine = laneOf(player, 0).engine;
+      expect(engine.blend).toMatchObject({ model: { name: second.model.name }, amount: 0.25 });
+      settings = { ...settings, blend: { model: second, amount: 0.75 } };
+      player.configure();
+      expect(engine.blend?.amount).toBe(0.75);
+      settings = { ...settings, blend: { model: { model: second.model } } };
+      expect(() => player.configure()).toThrow(/has no field.onnx/);
+      settings = { ...base };
+      player.configure();
+      await player.idle();
+      expect(engine.blend).toBeNull();
+      expect(errors).toHaveLength(0);
     } finally {
       player.destroy();
     }
@@ -235,6 +264,30 @@ describeGpu('Player after a device loss (Dawn)', gpuHandle, () => {
       reference.device.destroy();
     }
     expect(sharedDeviceLeases(dawn)).toBe(0);
+  });
+
+  it('a lane recovered after a device loss blends as it did', async () => {
+    const dawn = gpuHandle?.gpu;
+    if (!dawn) throw new Error('no GPU object');
+    const { second } = loadBlendGolden();
+    const frames = new ManualFrames();
+    const settings: EngineOptions = { ...base, blend: { model: second, amount: 0.4 } };
+    const player = new Player(loaded, { engineOptions: () => settings, backend: 'webgpu', gpu: dawn, frames, stepsPerFrame: 2, checkpointMs: 0 });
+    try {
+      await player.start();
+      await frames.run(player);
+      const old = laneOf(player, 0).engine as GpuEngine;
+      expect(old.blend?.model.name).toBe(second.model.name);
+      old.device.destroy();
+      await old.device.lost;
+      await new Promise((r) => setTimeout(r, 0));
+      await player.idle();
+      const now = laneOf(player, 0).engine;
+      expect(now).not.toBe(old);
+      expect(now.blend).toMatchObject({ model: { name: second.model.name }, amount: 0.4 });
+    } finally {
+      player.destroy();
+    }
   });
 
   it('a seed changed while the device was lost wins over the state read back', async () => {
