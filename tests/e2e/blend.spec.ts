@@ -32,6 +32,21 @@ test('at amount 1 the blended model grows exactly as the partner alone; the link
   expect(errors).toEqual([]);
 });
 
+test('on the WebGPU engine too: at amount 1 the state is the partner alone, to 1e-4 (the kernel mixes in float32)', async ({ page }) => {
+  const errors = captureErrors(page);
+  const common = { backend: 'webgpu', size: 32, seed: 3, solver: 'heun', stop: 6 };
+  await openDemo(page, { ...common, model: 'bubbly_0101-rk4', blend: 'dotted_0201-rk4', blendamount: 1 });
+  await waitStopped(page, 6);
+  expect(await hook(page, (h) => h.backend())).toBe('webgpu');
+  const blended = await hook(page, (h) => h.readState());
+  await openDemo(page, { ...common, model: 'dotted_0201-rk4' });
+  await waitStopped(page, 6);
+  const partnerAlone = await hook(page, (h) => h.readState());
+  expect(blended.length).toBe(partnerAlone.length);
+  expect(Math.max(...blended.map((v, i) => Math.abs(v - (partnerAlone[i] as number))))).toBeLessThanOrEqual(1e-4);
+  expect(errors).toEqual([]);
+});
+
 test('the slider sets the amount; the blend brush paints a map, Shift-drag paints back out, Clear goes back to the slider everywhere', async ({ page }) => {
   const errors = captureErrors(page);
   await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, zoom: 4, stop: 2 });
