@@ -21,6 +21,17 @@ await demoAt('model=honeycombed_0061-rk4&seed=1&compare=1&solver=rk4&solver2=eul
 await demoAt('model=banded_0037-rk4-64px&seed=1&compare=1&solver=dopri5&solver2=euler', 200, 'docs/screenshots/demo-compare-dopri5-vs-euler.png');
 // The perception aligned on the polar field: the banded texture's bands become rings around the centre.
 await demoAt('model=banded_0037-heun-128px&seed=1&alignment=polar', 300, 'docs/screenshots/demo-polar.png');
+// Blending: the banded texture with the dotted model painted into a disc by the blend brush, at amount 1.
+await page.goto(`${base}/?model=banded_0037-rk4-128px&seed=1&zoom=2&blend=dotted_0201-heun-128px&blendamount=1&paused=1&stop=300`);
+await page.waitForSelector('body[data-ready="1"]', { timeout: 60_000 });
+await page.locator('#blend-paint').check();
+await page.locator('#brush-radius').fill('24');
+const box = await page.locator('#box-a canvas').boundingBox();
+await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+await page.click('#play');
+await page.waitForFunction(() => document.body.dataset.steps === '300' && document.body.dataset.playing === '0', null, { timeout: 180_000 });
+await page.evaluate(() => window.scrollTo(0, 0)); // checking the brush scrolled the controls into view
+await page.screenshot({ path: 'docs/screenshots/demo-blend.png' });
 // A phone (390 x 844): the texture on the first screen, the picker a row of cards below it.
 const phone = await browser.newPage({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2 });
 await phone.goto(`${base}/?model=honeycombed_0061-rk4-128px&seed=1&zoom=2&stop=200`);
@@ -65,5 +76,5 @@ await sitePage('study.html', studyGrown, 'docs/screenshots/study.png', desktop);
 await sitePage('study.html', studyGrown, 'docs/screenshots/study-phone.png', phoneSize, '#compare-right');
 await browser.close();
 console.log(
-  'wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, demo-polar.png, demo-phone.png, two-widgets.png, gallery.png, gallery-phone.png, study.png, study-phone.png',
+  'wrote docs/screenshots/demo.png, demo-compare-rk4-vs-euler.png, demo-compare-dopri5-vs-euler.png, demo-polar.png, demo-blend.png, demo-phone.png, two-widgets.png, gallery.png, gallery-phone.png, study.png, study-phone.png',
 );
