@@ -186,3 +186,9 @@ def test_committed_fixtures_are_what_the_generator_writes(tmp_path):
             x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
             assert (a["solver"], a["dt"], a["dx"], a["dy"], a.get("angle")) == (b["solver"], b["dt"], b["dx"], b["dy"], b.get("angle"))
             assert np.abs(x - y).max() < 1e-5
+    new, old = (json.loads((d / "golden-blend" / "golden.json").read_text()) for d in (tmp_path, REPO / "tests/fixtures"))
+    assert new["initial"] == old["initial"] and new["field_half"] == old["field_half"] and len(new["cases"]) == len(old["cases"])
+    for a, b in zip(new["cases"], old["cases"]):
+        x, y = (np.frombuffer(base64.b64decode(c["state"]), "<f4") for c in (a, b))
+        assert {k: v for k, v in a.items() if k != "state"} == {k: v for k, v in b.items() if k != "state"}
+        assert np.abs(x - y).max() < 1e-5
