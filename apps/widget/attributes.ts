@@ -2,6 +2,7 @@ import {
   ALIGNMENTS,
   type Alignment,
   type BackendPreference,
+  DEFAULT_BLEND_AMOUNT,
   DEFAULT_FETCH_TIMEOUT_MS,
   DEFAULT_TOLERANCE,
   ENGINE_SOLVERS,
@@ -36,6 +37,10 @@ export interface WidgetConfig {
   readonly alignment: Alignment;
   /** The deadline of each model file in seconds; default 30 (DEFAULT_FETCH_TIMEOUT_MS). */
   readonly fetchTimeout: number;
+  /** A second model blended into the field (docs/method.md, "Blending two models"): its model.json URL; undefined: none. */
+  readonly blendSrc: string | undefined;
+  /** The blended model's share in [0, 1]; default 0.5. */
+  readonly blendAmount: number;
 }
 
 export const WIDGET_ATTRIBUTES = [
@@ -52,6 +57,8 @@ export const WIDGET_ATTRIBUTES = [
   'rotation',
   'alignment',
   'fetch-timeout',
+  'blend-src',
+  'blend-amount',
 ] as const;
 
 export const SIZE_RANGE = [8, 512] as const;
@@ -143,7 +150,16 @@ export function parseAttributes(get: Get): Parsed {
     if (isAlignment(alignmentRaw)) alignment = alignmentRaw;
     else errors.bad('alignment', `alignment="${alignmentRaw}" must be one of ${ALIGNMENTS.join(', ')}`);
   }
+  const blendRaw = get('blend-src');
+  const blendSrc = blendRaw === null || blendRaw.trim() === '' ? undefined : blendRaw.trim();
+  const amountRaw = get('blend-amount');
+  let blendAmount = DEFAULT_BLEND_AMOUNT;
+  if (amountRaw !== null) {
+    const v = Number(amountRaw.trim());
+    if (amountRaw.trim() === '' || !Number.isFinite(v) || v < 0 || v > 1) errors.bad('blend-amount', `blend-amount="${amountRaw}" must be a number in [0, 1]`);
+    else blendAmount = v;
+  }
   const fetchTimeout = int(get, 'fetch-timeout', DEFAULT_FETCH_TIMEOUT_MS / 1000, FETCH_TIMEOUT_RANGE[0], FETCH_TIMEOUT_RANGE[1], errors);
   if (errors.list.length > 0) return { ok: false, errors: errors.list };
-  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused, rotation, alignment, fetchTimeout } };
+  return { ok: true, config: { src, solver, dt, rtol, seed, size, backend, stepsPerFrame, maxSteps, paused, rotation, alignment, fetchTimeout, blendSrc, blendAmount } };
 }

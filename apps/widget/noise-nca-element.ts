@@ -32,9 +32,13 @@ const cpuFrames = new SharedFrames();
 /** The perception angle of the element's grid (radians: a number for cartesian, else a size x size map). */
 const angleOf = (config: WidgetConfig): ScalarOrMap => perceptionAngles(config.alignment, config.rotation, config.size, config.size);
 
-/** What the engine is built and set with: a removed solver or dt goes back to what the widget starts with when it is absent. */
-function engineOptions(config: WidgetConfig, trained: SolverName): EngineOptions {
+/**
+ * What the engine is built and set with: a removed solver or dt goes back to what the widget
+ * starts with when it is absent; `partner` is blend-src's model, loaded with the element's.
+ */
+function engineOptions(config: WidgetConfig, trained: SolverName, partner: LoadedModel | undefined): EngineOptions {
   return {
+    ...(partner ? { blend: { model: partner, amount: config.blendAmount } } : {}),
     width: config.size,
     height: config.size,
     seed: config.seed,
@@ -120,7 +124,8 @@ export class NoiseNcaElement extends HTMLElement {
     const player = this.player;
     const prev = this.config;
     const live = player !== undefined && (player.state === 'running' || player.state === 'recovering');
-    if (!parsed.ok || !live || !prev || parsed.config.src !== prev.src || parsed.config.size !== prev.size || parsed.config.backend !== prev.backend) {
+    const rebuilds = (c: WidgetConfig, p: WidgetConfig): boolean => c.src !== p.src || c.size !== p.size || c.backend !== p.backend || c.blendSrc !== p.blendSrc;
+    if (!parsed.ok || !live || !prev || rebuilds(parsed.config, prev)) {
       this.scheduleRebuild();
       return;
     }
@@ -199,9 +204,10 @@ export class NoiseNcaElement extends HTMLElement {
   private async load(config: WidgetConfig): Promise<void> {
     let player: Player | undefined;
     try {
-      const loaded = await loadModel(config.src, { timeoutMs: config.fetchTimeout * 1000 });
+      const options = { timeoutMs: config.fetchTimeout * 1000 };
+      const [loaded, partner] = await Promise.all([loadModel(config.src, options), config.blendSrc === undefined ? undefined : loadModel(config.blendSrc, options)]);
       if (this.config !== config) return;
-      player = this.createPlayer(loaded, config);
+      player = this.createPlayer(loaded, config, partner);
       this.player = player;
       await player.start();
     } catch (e) {
@@ -210,11 +216,11 @@ export class NoiseNcaElement extends HTMLElement {
     }
   }
 
-  private createPlayer(loaded: LoadedModel, config: WidgetConfig): Player {
+  private createPlayer(loaded: LoadedModel, config: WidgetConfig, partner: LoadedModel | undefined): Player {
     // A training solver the runtime does not know is an error here, never Euler.
     const trained = defaultSolver(loaded.model);
     const player: Player = new Player(loaded, {
-      engineOptions: () => engineOptions(this.config ?? config, trained),
+      engineOptions: () => engineOptions(this.config ?? config, trained, partner),
       backend: config.backend,
       losses: this.losses,
       mount: (_lane, engine) => this.mountCanvas(loaded, engine),

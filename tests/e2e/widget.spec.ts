@@ -178,3 +178,40 @@ test('WebGPU widgets share one device and free their GPU buffers when removed', 
   await expect.poll(async () => (await info(page, '#w1')).steps, { timeout: 30_000 }).toBeGreaterThan(2);
   expect(errors).toEqual([]);
 });
+
+test('blend-src and blend-amount: at amount 1 the element grows the partner alone; the amount changes in place, a removed blend-src rebuilds without it, a bad amount is an error', async ({
+  page,
+}) => {
+  const errors = captureErrors(page);
+  const partner = MODEL_URL.replace('bubbly_0101-rk4', 'dotted_0201-rk4');
+  const common = { seed: '4', size: '32', backend: 'cpu', solver: 'heun', 'max-steps': '5' };
+  await addWidgets(page, [
+    { ...common, src: MODEL_URL, 'blend-src': partner, 'blend-amount': '1' },
+    { ...common, src: partner },
+  ]);
+  const state = (id: string): Promise<number[]> =>
+    page.locator(id).evaluate(async (el) => Array.from(await (el as HTMLElement & { engine: { readState(): Promise<Float32Array> } }).engine.readState()));
+  const blend = (id: string): Promise<{ model: string; amount: number } | null> =>
+    page.locator(id).evaluate((el) => {
+      const b = (el as HTMLElement & { engine: { blend: { model: { name: string }; amount: number } | null } }).engine.blend;
+      return b && { model: b.model.name, amount: b.amount };
+    });
+  for (const id of ['#w0', '#w1']) await expect.poll(() => info(page, id).then((i) => i.steps), { timeout: 60_000 }).toBe(5);
+  expect(await blend('#w0')).toEqual({ model: 'dotted_0201-rk4', amount: 1 });
+  expect(await state('#w0')).toEqual(await state('#w1'));
+  // The same engine takes the new amount (the element keeps it: no rebuild).
+  await page.locator('#w0').evaluate((el) => {
+    (el as HTMLElement & { engineBefore?: unknown }).engineBefore = (el as HTMLElement & { engine: unknown }).engine;
+    el.setAttribute('blend-amount', '0.3');
+  });
+  expect(await blend('#w0')).toEqual({ model: 'dotted_0201-rk4', amount: 0.3 });
+  expect(await page.locator('#w0').evaluate((el) => (el as HTMLElement & { engineBefore?: unknown; engine: unknown }).engineBefore === (el as HTMLElement & { engine: unknown }).engine)).toBe(
+    true,
+  );
+  await page.locator('#w0').evaluate((el) => el.removeAttribute('blend-src'));
+  await expect.poll(() => blend('#w0'), { timeout: 30_000 }).toBeNull();
+  await page.locator('#w0').evaluate((el) => el.setAttribute('blend-amount', '2'));
+  await expect(page.locator('#w0')).toHaveAttribute('state', 'error');
+  expect((await info(page, '#w0')).error).toContain('blend-amount="2" must be a number in [0, 1]');
+  expect(errors).toEqual(['<noise-nca>: blend-amount="2" must be a number in [0, 1]']);
+});

@@ -26,6 +26,8 @@ describe('<noise-nca> attributes', () => {
         rotation: 0,
         alignment: 'cartesian',
         fetchTimeout: 30,
+        blendSrc: undefined,
+        blendAmount: 0.5,
       },
     });
   });
@@ -51,6 +53,8 @@ describe('<noise-nca> attributes', () => {
       rotation: '-22.5',
       alignment: 'bipolar',
       'fetch-timeout': '5',
+      'blend-src': ' b/model.json ',
+      'blend-amount': '0.25',
     });
     expect(r).toEqual({
       ok: true,
@@ -68,6 +72,8 @@ describe('<noise-nca> attributes', () => {
         rotation: -22.5,
         alignment: 'bipolar',
         fetchTimeout: 5,
+        blendSrc: 'b/model.json',
+        blendAmount: 0.25,
       },
     });
   });
@@ -94,6 +100,9 @@ describe('<noise-nca> attributes', () => {
     [{ src: 'a', alignment: 'spiral' }, 'alignment', 'spiral', 'alignment="spiral" must be one of cartesian, polar, bipolar'],
     [{ src: 'a', alignment: 'POLAR' }, 'alignment', 'POLAR', 'alignment="POLAR" must be one of cartesian, polar, bipolar'],
     [{ src: 'a', 'fetch-timeout': '0' }, 'fetch-timeout', '0', 'fetch-timeout="0" must be an integer in [1, 600]'],
+    [{ src: 'a', 'blend-amount': '1.5' }, 'blend-amount', '1.5', 'blend-amount="1.5" must be a number in [0, 1]'],
+    [{ src: 'a', 'blend-amount': 'half' }, 'blend-amount', 'half', 'blend-amount="half" must be a number in [0, 1]'],
+    [{ src: 'a', 'blend-amount': '' }, 'blend-amount', '', 'blend-amount="" must be a number in [0, 1]'],
   ] as const)('%j: %s', (attrs, attribute, value, message) => {
     expect(parse(attrs)).toEqual({ ok: false, errors: [{ attribute, value, message }] });
   });
