@@ -10,12 +10,15 @@ import { getPipelines, type Tunables } from './pipelines.js';
  * the partner's field kernel (its own pipelines: its hidden width and Laplacian split may
  * differ) followed by the blend kernel, k = (1 - a) f(s) + a f_partner(s) (docs/method.md,
  * "Blending two models"). Three dispatches in the same pass; an amount of exactly 0 everywhere
- * encodes the model's kernel alone, bit for bit what it was without a partner.
+ * encodes the model's kernel alone, bit for bit what it was without a partner. The partner's
+ * buffers (its weights, its field, the amount map) exist only while there is a partner.
  */
 export class BlendedFieldKernels {
   private readonly own: FieldKernel;
-  private readonly blend: BlendKernel;
-  private partner: FieldKernel | undefined;
+  /** The partner's field kernel and the blend kernel that mixes its output in; undefined: the model alone. */
+  private partner: { readonly field: FieldKernel; readonly blend: BlendKernel } | undefined;
+  private k: KBuffer | undefined;
+  private amount: ScalarOrMap = 0;
   private zeroAmount = true;
   // Kept for a partner that comes later.
   private dx: ScalarOrMap = 1;
@@ -26,53 +29,58 @@ export class BlendedFieldKernels {
     private readonly ctx: KernelContext,
     model: NcaModel,
     private readonly tunables: Tunables,
-    bytesPerState: number,
+    private readonly bytesPerState: number,
   ) {
     this.own = new FieldKernel(ctx, model);
-    this.blend = new BlendKernel(ctx, bytesPerState);
   }
 
   /** Replaces the partner (undefined: none); its weights' buffers go at once. */
   setPartner(model: NcaModel | undefined): void {
-    this.partner?.release();
+    this.partner?.field.release();
+    this.partner?.blend.release();
     this.partner = undefined;
     if (!model) return;
     const pipelines = getPipelines(this.ctx.device, { channels: model.channels, hidden: model.hidden, laplacianSplit: model.laplacianSplit }, this.tunables);
-    const partner = new FieldKernel({ ...this.ctx, pipelines }, model);
-    partner.setK(this.blend.other);
-    partner.setSpacing(this.dx, this.dy);
-    partner.setAngle(this.angle);
-    this.partner = partner;
+    const field = new FieldKernel({ ...this.ctx, pipelines }, model);
+    const blend = new BlendKernel(this.ctx, this.bytesPerState);
+    field.setK(blend.other);
+    field.setSpacing(this.dx, this.dy);
+    field.setAngle(this.angle);
+    if (this.k) blend.setK(this.k);
+    blend.setAmount(this.amount);
+    this.partner = { field, blend };
   }
 
   /** A validated amount in [0, 1]: a scalar or an H x W map. */
   setAmount(amount: ScalarOrMap): void {
+    this.amount = amount;
     this.zeroAmount = typeof amount === 'number' ? amount === 0 : amount.every((a) => a === 0);
-    this.blend.setAmount(amount);
+    this.partner?.blend.setAmount(amount);
   }
 
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
     [this.dx, this.dy] = [dx, dy];
     this.own.setSpacing(dx, dy);
-    this.partner?.setSpacing(dx, dy);
+    this.partner?.field.setSpacing(dx, dy);
   }
 
   setAngle(angle: ScalarOrMap): void {
     this.angle = angle;
     this.own.setAngle(angle);
-    this.partner?.setAngle(angle);
+    this.partner?.field.setAngle(angle);
   }
 
   setK(k: KBuffer): void {
+    this.k = k;
     this.own.setK(k);
-    this.blend.setK(k);
+    this.partner?.blend.setK(k);
   }
 
   /** k[stage] = f(input), blended when there is a partner and some amount. */
   encode(pass: GPUComputePassEncoder, input: GPUBuffer, stage: number): void {
     this.own.encode(pass, input, stage);
     if (!this.partner || this.zeroAmount) return;
-    this.partner.encode(pass, input, 0);
-    this.blend.encode(pass, stage);
+    this.partner.field.encode(pass, input, 0);
+    this.partner.blend.encode(pass, stage);
   }
 }

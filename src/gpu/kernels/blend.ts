@@ -37,6 +37,12 @@ export class BlendKernel {
     this.ctx.device.queue.writeBuffer(this.amount, 0, map);
   }
 
+  /** Destroys this kernel's buffers now (the partner was removed). */
+  release(): void {
+    for (const b of [this.params, this.amount, this.other.buffer]) this.ctx.res.release(b);
+    this.groups.clear();
+  }
+
   encode(pass: GPUComputePassEncoder, stage: number): void {
     const k = this.k;
     if (!k) throw new Error('BlendKernel: no k buffer (setK first)');
