@@ -205,9 +205,9 @@ test('blend-src and blend-amount: at amount 1 the element grows the partner alon
     el.setAttribute('blend-amount', '0.3');
   });
   expect(await blend('#w0')).toEqual({ model: 'dotted_0201-rk4', amount: 0.3 });
-  expect(await page.locator('#w0').evaluate((el) => (el as HTMLElement & { engineBefore?: unknown; engine: unknown }).engineBefore === (el as HTMLElement & { engine: unknown }).engine)).toBe(
-    true,
-  );
+  expect(
+    await page.locator('#w0').evaluate((el) => (el as HTMLElement & { engineBefore?: unknown; engine: unknown }).engineBefore === (el as HTMLElement & { engine: unknown }).engine),
+  ).toBe(true);
   await page.locator('#w0').evaluate((el) => el.removeAttribute('blend-src'));
   await expect.poll(() => blend('#w0'), { timeout: 30_000 }).toBeNull();
   await page.locator('#w0').evaluate((el) => el.setAttribute('blend-amount', '2'));
