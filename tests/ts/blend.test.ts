@@ -23,12 +23,13 @@ const { first, second } = golden;
 const size = { width: golden.width, height: golden.height, seed: golden.seed };
 type Create = (options?: Omit<EngineOptions, 'width' | 'height'>) => Promise<NcaEngine>;
 
-function blendSuite(create: () => Create, wrap: <T>(body: () => Promise<T>) => Promise<T>): void {
+function blendSuite(name: string, create: () => Create, wrap: <T>(body: () => Promise<T>) => Promise<T>): void {
   const after = (options: Omit<EngineOptions, 'width' | 'height'>, steps: number): Promise<Float32Array> => wrap(() => stateAfter(() => create()(options), steps));
 
   it.each(golden.cases.map((c) => [c.title, c] as const))('%s matches PyTorch', async (_t, c) => {
     const got = await after({ solver: c.solver, dt: c.dt, dx: c.dx, dy: c.dy, blend: { model: second, amount: c.amount } }, c.steps);
     const alone = await after({ solver: c.solver, dt: c.dt, dx: c.dx, dy: c.dy }, c.steps);
+    console.info(`${name} blend ${c.title}: max abs diff ${maxAbsDiff(got, c.state).toExponential(2)} (the model alone: ${maxAbsDiff(alone, c.state).toFixed(3)})`);
     expect(maxAbsDiff(got, c.state)).toBeLessThanOrEqual(TOLERANCE);
     // The fixture tells the blend from the model alone by far more than the tolerance.
     expect(maxAbsDiff(alone, c.state)).toBeGreaterThan(1000 * TOLERANCE);
@@ -92,6 +93,7 @@ function blendSuite(create: () => Create, wrap: <T>(body: () => Promise<T>) => P
 
 describe('CPU engine: blending two models', () => {
   blendSuite(
+    'CPU',
     () =>
       (options = {}) =>
         CpuEngine.create(first.model, first.onnx, { ...size, ...options }),
@@ -130,6 +132,7 @@ describeGpu('WebGPU engine: blending two models (Dawn)', gpuHandle, () => {
     await releaseGpu();
   });
   blendSuite(
+    'WebGPU',
     () =>
       (options = {}) =>
         GpuEngine.create(first.model, { ...size, device, ...options }),
