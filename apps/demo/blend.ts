@@ -5,8 +5,8 @@ import { modelTitle } from '../site/model-groups.js';
 import { current, type DemoApp, fill } from './app.js';
 
 // Blending the shown model with a second one in the field, (1 - a) f1 + a f2
-// (docs/method.md, "Blending two models"): the partner picked from the models of the same
-// channel count, the amount a from the slider, and where cells have been painted with the
+// (docs/method.md, "Blending two models"): the partner picked from the page's other models
+// (one of another channel count is refused once loaded), the amount a from the slider, and where cells have been painted with the
 // blend brush, a only there (the painted cells take the slider's a, the others 0). The
 // partner and the slider are in the URL; the painted map is not (it is the page's, like a
 // brush stroke).
@@ -14,7 +14,7 @@ import { current, type DemoApp, fill } from './app.js';
 /** The partner, loaded: fetched once per choice (a user's model was validated when added). */
 export interface BlendPartner {
   readonly url: string;
-  readonly options: BlendOptions['model'];
+  readonly loaded: BlendOptions['model'];
 }
 
 /** The models the partner select offers: the manifest's and the user's but the shown one (the manifest lists no channel count: loadPartner checks it). */
@@ -37,12 +37,13 @@ export function blendOf(app: DemoApp): BlendOptions | undefined {
   const a = app.state.blendAmount;
   const painted = app.blend.painted;
   const amount: ScalarOrMap = painted ? painted.map((p) => p * a) : a;
-  return { model: partner.options, amount };
+  return { model: partner.loaded, amount };
 }
 
 /**
  * Loads the partner the state names (after the shown model is loaded) and hands it to the
- * engines. A partner of another channel count, or one that is gone, is dropped and said.
+ * engines. A partner of another channel count, one that is gone or one that fails to load is
+ * dropped and said (app.blend.notice, the summary line); the shown model runs on either way.
  */
 export async function loadPartner(app: DemoApp): Promise<void> {
   const { state } = app;
@@ -55,11 +56,21 @@ export async function loadPartner(app: DemoApp): Promise<void> {
     return;
   }
   if (app.blend.partner?.url !== entry.url) {
-    const model = app.userModels.loaded.get(entry.url) ?? (await loadModel(entry.url));
-    app.blend.partner = { url: entry.url, options: model };
+    // Forgotten first: a load that fails leaves no partner, never the previous one under the new name.
+    app.blend.partner = undefined;
+    try {
+      const loaded = app.userModels.loaded.get(entry.url) ?? (await loadModel(entry.url));
+      app.blend.partner = { url: entry.url, loaded };
+    } catch (e) {
+      // The shown model runs on without it: a partner that cannot be had is said, not fatal.
+      app.blend.notice = `${modelTitle(entry)} could not be loaded (${e instanceof Error ? e.message : String(e)}), so nothing is blended`;
+      console.warn(`noise-nca demo: ${app.blend.notice}`);
+      state.blend = '';
+      return;
+    }
   }
   const want = app.loaded?.model.channels;
-  const got = app.blend.partner.options.model.channels;
+  const got = app.blend.partner.loaded.model.channels;
   if (want !== undefined && got !== want) {
     app.blend.notice = `${modelTitle(entry)} has ${got} channels and ${current(app)?.name ?? 'the shown model'} ${want}: only models of the same channel count blend, so nothing is blended`;
     state.blend = '';

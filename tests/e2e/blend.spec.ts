@@ -99,3 +99,14 @@ test('a link naming no model of the page or an amount outside [0, 1] says so and
   expect(await blendOf(page)).toEqual([null]);
   await expect(page).not.toHaveURL(/blend/);
 });
+
+test('a partner whose files cannot be had is said in the summary; the shown model runs on alone', async ({ page }) => {
+  await page.route('**/dotted_0201-rk4/model.json', (route) => route.fulfill({ status: 404, body: 'gone' }));
+  await openDemo(page, { model: 'bubbly_0101-rk4', backend: 'cpu', size: 32, stop: 3, blend: 'dotted_0201-rk4' });
+  await waitStopped(page, 3);
+  await expect(page.locator('#blend-summary')).toContainText('could not be loaded');
+  await expect(page.locator('#blend-summary')).toContainText('404');
+  await expect(page.locator('#blend-model')).toHaveValue('');
+  expect(await blendOf(page)).toEqual([null]);
+  await expect(page).not.toHaveURL(/blend=/);
+});
