@@ -1,7 +1,6 @@
 import type { BackendChoice, LoadedModel, Player, PlayerLane, RenderView, ScalarOrMap } from '../../src/index.js';
 import { DeviceLostError, defaultSolver, type EngineSolver, isPairName, LossBudget, perceptionAngles } from '../../src/index.js';
 import type { ManifestEntry } from '../site/manifest.js';
-import type { BlendPartner } from './blend.js';
 import type { HexView } from './hex-view.js';
 import type { Picker } from './picker.js';
 import { createRecorderState, type RecorderState } from './recording-state.js';
@@ -20,6 +19,12 @@ export interface RecoveryState {
   readonly budget: LossBudget;
   /** Recoveries finished, for the page and the tests. */
   count: number;
+}
+
+/** The blend partner (blend.ts), loaded: fetched once per choice (a user's model was validated when added). */
+export interface BlendPartner {
+  readonly url: string;
+  readonly loaded: LoadedModel;
 }
 
 export interface DemoApp {

@@ -11,12 +11,6 @@ import { current, type DemoApp, fill } from './app.js';
 // partner and the slider are in the URL; the painted map is not (it is the page's, like a
 // brush stroke).
 
-/** The partner, loaded: fetched once per choice (a user's model was validated when added). */
-export interface BlendPartner {
-  readonly url: string;
-  readonly loaded: BlendOptions['model'];
-}
-
 /** The models the partner select offers: the manifest's and the user's but the shown one (the manifest lists no channel count: loadPartner checks it). */
 export function partnerChoices(app: DemoApp): ManifestEntry[] {
   return app.models.filter((m) => m.id !== app.state.model);
