@@ -106,6 +106,11 @@ export function syncBlendControls(app: DemoApp): void {
   const on = state.blend !== '';
   ui.blendAmount.disabled = !on;
   ui.blendPaint.disabled = !on;
+  // Without a partner the blend brush has nothing to paint: it goes off (and the brush cursor with it, unless the eraser is on).
+  if (!on && ui.blendPaint.checked) {
+    ui.blendPaint.checked = false;
+    document.body.classList.toggle('brush', ui.brush.checked);
+  }
   ui.blendClear.disabled = !blend.painted;
   const partner = app.models.find((m) => m.id === state.blend);
   const cells = blend.painted ? blend.painted.reduce((n, p) => n + p, 0) : 0;

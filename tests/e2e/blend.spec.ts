@@ -88,6 +88,9 @@ test('the slider sets the amount; the blend brush paints a map, Shift-drag paint
   await expect(page.locator('#blend-clear')).toBeDisabled();
   await page.locator('#blend-model').selectOption('');
   await expect.poll(() => blendOf(page)).toEqual([null]);
+  // Nothing to paint without a partner: the blend brush goes off.
+  await expect(page.locator('#blend-paint')).not.toBeChecked();
+  await expect(page.locator('#blend-paint')).toBeDisabled();
   await expect(page).not.toHaveURL(/blend=/);
   expect(errors).toEqual([]);
 });
