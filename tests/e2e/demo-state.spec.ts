@@ -175,8 +175,8 @@ test('the training image beside the grown texture: a toggle, in the link, at the
   await expect(page.locator('#panel-target')).toBeHidden();
   await page.locator('#show-target').check();
   await expect(page.locator('#panel-target')).toBeVisible();
-  await expect(page.locator('#target-image')).toHaveJSProperty('complete', true);
-  expect(await page.locator('#target-image').evaluate((i) => (i as HTMLImageElement).naturalWidth)).toBeGreaterThan(0);
+  // The image is fetched through the capped fetch and given its src after: an <img> without a src is already "complete".
+  await expect.poll(() => page.locator('#target-image').evaluate((i) => (i as HTMLImageElement).complete && (i as HTMLImageElement).naturalWidth)).toBeGreaterThan(0);
   expect(await page.locator('#target-image').evaluate((i) => i.getBoundingClientRect().width)).toBe(64);
   await expect(page.locator('#target-caption')).toHaveText('the training image (bubbly_0101.jpg)');
   expect(new URL(page.url()).searchParams.get('target')).toBe('1');
