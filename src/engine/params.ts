@@ -47,18 +47,7 @@ export function expandPositive(v: ScalarOrMap, option: string, width: number, he
  * the caller cannot change behind the engine's back.
  */
 export function checkFinite(v: ScalarOrMap, option: string, width: number, height: number): ScalarOrMap {
-  if (typeof v === 'number') {
-    if (!Number.isFinite(v)) throw new EngineConfigError(option, `must be a finite number, got ${v}`);
-    return v;
-  }
-  const n = width * height;
-  if (!(v instanceof Float32Array)) throw new EngineConfigError(option, 'must be a number or a Float32Array of width * height values');
-  if (v.length !== n) throw new EngineConfigError(option, `map has ${v.length} values, expected width * height = ${n}`);
-  for (let i = 0; i < n; i++) {
-    const x = v[i] ?? Number.NaN;
-    if (!Number.isFinite(x)) throw new EngineConfigError(option, `map value ${i} must be finite, got ${x}`);
-  }
-  return v.slice();
+  return checkEach(v, option, width, height, Number.isFinite, { number: 'a finite number', value: 'finite' });
 }
 
 /**
@@ -66,9 +55,13 @@ export function checkFinite(v: ScalarOrMap, option: string, width: number, heigh
  * field in each cell), as a copy the caller cannot change behind the engine's back.
  */
 export function checkUnitInterval(v: ScalarOrMap, option: string, width: number, height: number): ScalarOrMap {
-  const inRange = (x: number): boolean => x >= 0 && x <= 1;
+  return checkEach(v, option, width, height, (x) => x >= 0 && x <= 1, { number: 'a number in [0, 1]', value: 'in [0, 1]' });
+}
+
+/** A scalar or an H x W map whose every value passes `ok` (a map returned as a copy); the error names the rule as `rule` words it. */
+function checkEach(v: ScalarOrMap, option: string, width: number, height: number, ok: (x: number) => boolean, rule: { number: string; value: string }): ScalarOrMap {
   if (typeof v === 'number') {
-    if (!inRange(v)) throw new EngineConfigError(option, `must be a number in [0, 1], got ${v}`);
+    if (!ok(v)) throw new EngineConfigError(option, `must be ${rule.number}, got ${v}`);
     return v;
   }
   const n = width * height;
@@ -76,7 +69,7 @@ export function checkUnitInterval(v: ScalarOrMap, option: string, width: number,
   if (v.length !== n) throw new EngineConfigError(option, `map has ${v.length} values, expected width * height = ${n}`);
   for (let i = 0; i < n; i++) {
     const x = v[i] ?? Number.NaN;
-    if (!inRange(x)) throw new EngineConfigError(option, `map value ${i} must be in [0, 1], got ${x}`);
+    if (!ok(x)) throw new EngineConfigError(option, `map value ${i} must be ${rule.value}, got ${x}`);
   }
   return v.slice();
 }
