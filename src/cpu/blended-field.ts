@@ -4,16 +4,12 @@ import type { OrtField } from './ort-field.js';
 /**
  * The CPU engine's field: the model's own (an OrtField), or blended with a partner model's,
  * (1 - a) f(s) + a f_partner(s) in every cell (docs/method.md, "Blending two models"). Both
- * fields perceive with the same spacings and angle, so those are kept here for a partner that
- * comes later. An amount of exactly 0 everywhere skips the partner: the model alone, bit for bit.
+ * fields perceive with the same spacings and angle: a partner takes the model's. An amount of exactly 0 everywhere skips the partner: the model alone, bit for bit.
  */
 export class BlendedOrtField {
   private partner: OrtField | undefined;
   /** The amount per cell (H x W); undefined when it is 0 everywhere. */
   private amount: Float32Array | undefined;
-  private invDx: Float32Array = Float32Array.of(1);
-  private invDy: Float32Array = Float32Array.of(1);
-  private angle: Float32Array = Float32Array.of(0);
 
   constructor(
     private readonly own: OrtField,
@@ -32,8 +28,7 @@ export class BlendedOrtField {
     await old?.release();
     if (!create) return;
     const partner = await create();
-    partner.setInverseSpacing(this.invDx, this.invDy);
-    partner.setAngle(this.angle);
+    partner.matchInputs(this.own);
     this.partner = partner;
   }
 
@@ -47,13 +42,11 @@ export class BlendedOrtField {
   }
 
   setInverseSpacing(invDx: Float32Array, invDy: Float32Array): void {
-    [this.invDx, this.invDy] = [invDx, invDy];
     this.own.setInverseSpacing(invDx, invDy);
     this.partner?.setInverseSpacing(invDx, invDy);
   }
 
   setAngle(angle: Float32Array): void {
-    this.angle = angle;
     this.own.setAngle(angle);
     this.partner?.setAngle(angle);
   }

@@ -208,6 +208,11 @@ export class OrtField {
     this.angle = new this.ort.Tensor('float32', angle, angle.length === 1 ? [1, 1, 1, 1] : [1, 1, h, w]);
   }
 
+  /** Takes `other`'s spacing and angle inputs (a blend partner perceives as the model does; tensors are not tied to a session). */
+  matchInputs(other: OrtField): void {
+    [this.invDx, this.invDy, this.angle] = [other.invDx, other.invDy, other.angle];
+  }
+
   /**
    * f(input), both C x H x W. Without `out` it resolves to the array onnxruntime-web
    * returned (a fresh one per call, which the caller may keep: no copy); with `out` the

@@ -20,10 +20,6 @@ export class BlendedFieldKernels {
   private k: KBuffer | undefined;
   private amount: ScalarOrMap = 0;
   private zeroAmount = true;
-  // Kept for a partner that comes later.
-  private dx: ScalarOrMap = 1;
-  private dy: ScalarOrMap = 1;
-  private angle: ScalarOrMap = 0;
 
   constructor(
     private readonly ctx: KernelContext,
@@ -44,8 +40,7 @@ export class BlendedFieldKernels {
     const field = new FieldKernel({ ...this.ctx, pipelines }, model);
     const blend = new BlendKernel(this.ctx, this.bytesPerState);
     field.setK(blend.other);
-    field.setSpacing(this.dx, this.dy);
-    field.setAngle(this.angle);
+    field.matchFrame(this.own);
     if (this.k) blend.setK(this.k);
     blend.setAmount(this.amount);
     this.partner = { field, blend };
@@ -59,13 +54,11 @@ export class BlendedFieldKernels {
   }
 
   setSpacing(dx: ScalarOrMap, dy: ScalarOrMap): void {
-    [this.dx, this.dy] = [dx, dy];
     this.own.setSpacing(dx, dy);
     this.partner?.field.setSpacing(dx, dy);
   }
 
   setAngle(angle: ScalarOrMap): void {
-    this.angle = angle;
     this.own.setAngle(angle);
     this.partner?.field.setAngle(angle);
   }

@@ -48,6 +48,12 @@ export class FieldKernel {
     this.writeFrame();
   }
 
+  /** Takes `other`'s spacing and angle (a blend partner perceives in the model's frame). */
+  matchFrame(other: FieldKernel): void {
+    [this.dx, this.dy, this.angle] = [other.dx, other.dy, other.angle];
+    this.writeFrame();
+  }
+
   /** The k buffer to write (a new one drops the bind groups of the old). */
   setK(k: KBuffer): void {
     this.k = k;
