@@ -1,5 +1,6 @@
+import { startBlend } from '../engine/blend.js';
 import { DEFAULT_DIVERGENCE_BOUND, type EngineOptions } from '../engine/engine.js';
-import { EngineCore, startBlend } from '../engine/engine-core.js';
+import { EngineCore } from '../engine/engine-core.js';
 import { checkGrid } from '../engine/params.js';
 import type { NcaModel } from '../model/model.js';
 import { BlendedOrtField } from './blended-field.js';

@@ -6,6 +6,7 @@ import { type AdaptiveStats, Controller, checkTolerance, DEFAULT_TOLERANCE, type
 import { ENGINE_SOLVERS, type EngineSolver, isEngineSolver, isPairName, PAIRS } from '../solvers/pairs.js';
 import { planPair, planStep, type StepPlan } from '../solvers/solver.js';
 import { isSolverName, SOLVER_NAMES, type SolverName, TABLEAUX } from '../solvers/tableaux.js';
+import { checkBlendPartner } from './blend.js';
 import type { BlendOptions, BlendState, DivergedEvent, EngineEvents, EngineOptions, NcaEngine, RenderView } from './engine.js';
 import { DEFAULT_BLEND_AMOUNT, DEFAULT_DIVERGENCE_BOUND } from './engine.js';
 import { Emitter } from './events.js';
@@ -21,18 +22,6 @@ export function defaultSolver(model: NcaModel): SolverName {
   if (s === undefined) return 'euler';
   if (!isSolverName(s)) throw new ModelRangeError('training.solver', `unknown solver ${JSON.stringify(s)}; expected one of ${SOLVER_NAMES.join(', ')}`);
   return s;
-}
-
-/** Installs options.blend on a new engine (a create function's last step); a failure destroys it. */
-export async function startBlend<E extends NcaEngine>(engine: E, options: EngineOptions): Promise<E> {
-  if (options.blend === undefined) return engine;
-  try {
-    await engine.setBlend(options.blend);
-  } catch (e) {
-    engine.destroy();
-    throw e;
-  }
-  return engine;
 }
 
 /**
@@ -292,16 +281,8 @@ export abstract class EngineCore implements NcaEngine {
   /** Validated now; resolves once the partner is in place, after the work queued before it (a step in flight keeps the old field). */
   setBlend(blend: BlendOptions | null): Promise<void> {
     this.usable('setBlend');
-    const partner = blend?.model;
-    if (blend !== null && typeof partner?.model?.channels !== 'number') {
-      throw new EngineConfigError('blend', "model must be a loaded model, what loadModel returns ({ model, onnx }), not the model's JSON alone");
-    }
-    if (partner) {
-      const want = this.model.channels;
-      const got = partner.model.channels;
-      if (got !== want) throw new EngineConfigError('blend', `the partner model ${partner.model.name} has ${got} channels; this engine's model has ${want}`);
-      this.impl.checkBlendPartner?.(partner);
-    }
+    const partner = checkBlendPartner(this.model, blend);
+    if (partner) this.impl.checkBlendPartner?.(partner);
     const amount = blend?.amount === undefined ? this.blendAmountValue : this.checkAmount(blend.amount);
     this.blendPartner = partner?.model ?? null;
     this.blendAmountValue = amount;
