@@ -37,6 +37,8 @@ ANISOTROPIC = [("euler", 0.5, 1.0, 2.0), ("rk4", 0.5, 1.5, 0.75), ("heun", 0.5, 
 # (solver, dt, dx, dy, angle) with the perception turned: angle in radians, or (alignment, rotation
 # in degrees) for perception_angles' map on the golden grid; "map" spacings as above.
 ROTATED = [("rk4", 1.0, 1.0, 1.0, 0.7), ("euler", 0.5, 1.0, 1.0, ("polar", 30.0)), ("heun", 0.5, "map", 1.0, ("bipolar", -135.0))]
+# The training block of every fixture model.json: made by nca-fixtures, not trained.
+FIXTURE_TRAINING = {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}
 # folder -> (Laplacian split, cases): one model per split, same weights.
 GOLDEN_SETS = {
     "golden": ("separable", [(name, dt, 1.0, 1.0) for name in TABLEAUX for dt in GOLDEN_DTS] + ANISOTROPIC + ROTATED),
@@ -224,8 +226,7 @@ def write_fixtures(out: str | Path) -> list[Path]:
 
 def _write_golden(folder: Path, model: NoiseNCA, settings: list[tuple]) -> list[Path]:
     """model.json, field.onnx and golden.json (the states after each setting) in folder."""
-    training = {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}
-    export_model_folder(model, folder, training, name=folder.name)
+    export_model_folder(model, folder, FIXTURE_TRAINING, name=folder.name)
     initial = model.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
     with torch.no_grad():
         field = model.field(initial).contiguous()
@@ -276,10 +277,9 @@ def write_blend_fixtures(folder: Path) -> list[Path]:
     """first/ and second/ (model.json, field.onnx) and golden.json: the blended field at a = 0.5 and
     the state after each case's steps from the golden seed."""
     first, second = golden_model("separable"), blend_partner()
-    training = {"source": "nca-fixtures", "texture": None, "solver": "euler", "dt": 1.0, "iterations": None, "final_loss": None}
     written = []
     for name, model in (("first", first), ("second", second)):
-        export_model_folder(model, folder / name, training, name=f"golden-blend-{name}")
+        export_model_folder(model, folder / name, FIXTURE_TRAINING, name=f"golden-blend-{name}")
         written += [folder / name / "model.json", folder / name / "field.onnx"]
     initial = first.seed(GOLDEN_SEED, 1, GOLDEN_HEIGHT, GOLDEN_WIDTH)
     cases = []
