@@ -95,6 +95,11 @@ def adaptive_cases(model: NoiseNCA, initial: torch.Tensor) -> list[dict]:
     return cases
 
 
+def golden_header(model: NoiseNCA, initial: torch.Tensor) -> dict:
+    """What every golden.json states of its grid and start: the golden grid and seed, the noise level and the seeded state."""
+    return {"height": GOLDEN_HEIGHT, "width": GOLDEN_WIDTH, "seed": GOLDEN_SEED, "noise_level": model.config.noise_level, "initial": encode_f32(initial[0])}
+
+
 def write_adaptive_fixtures(out: str | Path, source: Path = ADAPTIVE_MODEL) -> list[Path]:
     """adaptive.json and golden-adaptive/ (model.json and field.onnx copied from source, golden.json)."""
     from .checkpoint_import import load_any_model
@@ -114,11 +119,7 @@ def write_adaptive_fixtures(out: str | Path, source: Path = ADAPTIVE_MODEL) -> l
         "version": 1,
         "model": "model.json",
         "source": f"public/models/{source.name}",
-        "height": GOLDEN_HEIGHT,
-        "width": GOLDEN_WIDTH,
-        "seed": GOLDEN_SEED,
-        "noise_level": model.config.noise_level,
-        "initial": encode_f32(initial[0]),
+        **golden_header(model, initial),
         "cases": adaptive_cases(model, initial),
     }
     written.insert(1, _write(folder / "golden.json", golden))
@@ -233,11 +234,7 @@ def _write_golden(folder: Path, model: NoiseNCA, settings: list[tuple]) -> list[
     golden = {
         "version": 1,
         "model": "model.json",
-        "height": GOLDEN_HEIGHT,
-        "width": GOLDEN_WIDTH,
-        "seed": GOLDEN_SEED,
-        "noise_level": model.config.noise_level,
-        "initial": encode_f32(initial[0]),
+        **golden_header(model, initial),
         "field": encode_f32(field[0]),
         "cases": golden_cases(model, initial, settings),
     }
@@ -295,11 +292,7 @@ def write_blend_fixtures(folder: Path) -> list[Path]:
         "version": 1,
         "first": "first/model.json",
         "second": "second/model.json",
-        "height": GOLDEN_HEIGHT,
-        "width": GOLDEN_WIDTH,
-        "seed": GOLDEN_SEED,
-        "noise_level": first.config.noise_level,
-        "initial": encode_f32(initial[0]),
+        **golden_header(first, initial),
         "field_half": encode_f32(field[0]),
         "cases": cases,
     }
