@@ -72,7 +72,7 @@ export class LegacyCpuBackend implements EngineBackend {
     return partner === undefined ? Promise.resolve() : Promise.reject(new EngineConfigError('blend', 'the legacy bench engine cannot blend two models'));
   }
 
-  /** Without a partner the amount changes nothing (EngineCore sets the default at creation). */
+  /** Without a partner the amount changes nothing. */
   setBlendAmount(_amount: ScalarOrMap): void {}
 
   async run(n: number, check: boolean): Promise<DivergedEvent['reason'] | null> {

@@ -139,7 +139,6 @@ export abstract class EngineCore implements NcaEngine {
     const angle = this.checkAngle(options.angle ?? 0);
     impl.setAngle(angle);
     this.angleValue = angle;
-    impl.setBlendAmount(this.blendAmountValue);
     impl.seed(this.seedValue);
   }
 
